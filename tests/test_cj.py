@@ -115,7 +115,8 @@ def test_singular_labels_include_acceleration_and_feed():
 
 def test_experiment_five_identical_spans():
     piece = fp.Polynomial([[0, 10], [0, 0, 10]])
-    copies = [fp.Polynomial([[10 * k, 10], [10 * k, 0, 10]]) for k in range(5)]  # each starts where the last ended
+    # each copy starts where the last ended
+    copies = [fp.Polynomial([[10 * k, 10], [10 * k, 0, 10]]) for k in range(5)]
     path = fp.Composite(copies, stop_at_joints=True)
     limits = fp.Limits(vmax=80, amax=800, jmax=1e4)
     plan = fp.plan(path, limits)
@@ -156,3 +157,15 @@ def test_final_check_refuses_a_plan_over_its_limits(example1):
         _final_check(tighter, example1.segments)
     assert info.value.step == "final check"
     _final_check(SpanModel(example1.path, example1.limits, 0.0, 1.0), example1.segments)
+
+
+def test_ellipse_arc_against_shooting():
+    # an ellipse arc with jerk limits only: resolved by the thorough depth (the quick
+    # one dead-ends); the total time is re-solved from scratch by shooting on the
+    # plan's control structure, and the sampled check runs on positions
+    path = fp.ExpressionPath(["30*cos(pi*u)", "10*sin(pi*u)"])
+    plan = fp.plan(path, fp.Limits(jmax=1e4))
+    assert plan.total_time == pytest.approx(reference_time(plan), rel=1e-9)
+    v = fp.verify(plan, period=1e-4)
+    assert v.ok, v
+    assert {s.control[1:] for s in plan.segments} == {"Jx", "Jy"}

@@ -23,6 +23,11 @@ from ._roots import solve_monotone
 from .errors import InvalidInputError
 from .paths.base import Path
 
+#: Gauss-Legendre rule on [0, 1] (exact for degree 15) for differences near a passage
+_GL_NODES, _GL_WEIGHTS = np.polynomial.legendre.leggauss(8)
+_GL_NODES = (_GL_NODES + 1) / 2
+_GL_WEIGHTS = _GL_WEIGHTS / 2
+
 
 @dataclass(frozen=True)
 class State:
@@ -154,6 +159,85 @@ class AxisMotionArc(Segment):
         a = self.a0 + tau * self.j
         return x, v, a
 
+    def _passages(self) -> list[tuple[float, float, float, float]]:
+        """Ends of the arc on a VSC1 passage: (u_e, tau_e, x_e, u at the other end).
+
+        There x_k' = 0 and the axis cubic is stationary, so x(u) = x_k(tau) is a
+        double root: solving it for u (or tau) directly loses half the digits, and
+        s, w, z (quotients by x_k') lose more. Near such an end the solves use the
+        differences x(u) - x_e and x_k(tau) - x_e instead (see :meth:`_near_passage`).
+        """
+        cached = self.__dict__.get("_passage_cache")
+        if cached is not None:
+            return cached
+        out: list[tuple[float, float, float, float]] = []
+        du = self.u_end - self.u_start
+        if du != 0 and self.duration > 0:
+            k = self.axis
+            ends = ((self.u_start, 0.0, self.u_end, "right"),
+                    (self.u_end, self.duration, self.u_start, "left"))
+            xs = self.path.evaluate(np.array([self.u_start, self.u_end]), 0)[:, k]
+            slope = abs(xs[1] - xs[0]) / abs(du)
+            for u_e, tau_e, u_other, side in ends:
+                x1 = float(self.path.evaluate(u_e, 1, side)[k])
+                v_e = float(self.axis_motion(np.array([tau_e]))[1][0])
+                if abs(x1) > 1e-7 * slope or abs(v_e) > 1e-7 * slope * abs(du) / self.duration:
+                    continue
+                x_e = float(self.path.evaluate(u_e, 0, side)[k])
+                # the cubic must be stationary at x_e itself, to round-off (an arc that
+                # turns short of the passage has a simple root there and needs no care)
+                x_s = float(self.axis_motion(np.array([tau_e]))[0][0])
+                if abs(x_s - x_e) <= 1e-11 * max(abs(x_e), abs(xs[1] - xs[0])):
+                    out.append((u_e, tau_e, x_e, u_other))
+        self.__dict__["_passage_cache"] = out
+        return out
+
+    def _x_minus(self, u_e: float, du: np.ndarray) -> np.ndarray:
+        """x_k(u_e + du) - x_k(u_e) without cancellation: Gauss-Legendre on x_k'."""
+        nodes = u_e + np.outer(du, _GL_NODES).ravel()
+        lo, hi = min(self.u_start, self.u_end), max(self.u_start, self.u_end)
+        x1 = self.path._evaluate(np.clip(nodes, lo, hi), 1, "right")[:, self.axis]
+        return du * (x1.reshape(du.size, _GL_NODES.size) @ _GL_WEIGHTS)
+
+    def _tau_minus(self, tau_e: float, dtau: np.ndarray) -> np.ndarray:
+        """x_k(tau_e + dtau) - x_k(tau_e), re-expanded about tau_e (exact cubic)."""
+        _, v, a = self.axis_motion(np.array([tau_e]))
+        return dtau * (float(v[0]) + dtau * (float(a[0]) / 2 + dtau * self.j / 6))
+
+    def _near_passage(self, u: np.ndarray, tau: np.ndarray | None, want: str) -> np.ndarray:
+        """Refine u (want='u', from tau) or tau (want='tau', from u) near a passage end."""
+        out = (u if want == "u" else tau).copy()
+        span = abs(self.u_end - self.u_start)
+        # the arc meets the passage: its stationary value is x_e (the stored constants
+        # reproduce it to round-off, which at a double root would decide whether the
+        # axis turns an ulp early; the passage is the motion the arc stands for), so
+        # both differences are taken from the passage itself
+        lo_u, hi_u = min(self.u_start, self.u_end), max(self.u_start, self.u_end)
+        for u_e, tau_e, _, u_other in self._passages():
+            near = np.abs(u - u_e) <= 0.25 * span
+            if not near.any():
+                continue
+            if want == "u":
+                target = self._tau_minus(tau_e, tau[near] - tau_e)
+                d_other = u_other - u_e
+                lo = np.full(target.shape, min(0.0, d_other))
+                hi = np.full(target.shape, max(0.0, d_other))
+                du = solve_monotone(lambda d, u_e=u_e: self._x_minus(u_e, d),
+                                    lambda d, u_e=u_e: self.path._evaluate(
+                                        np.clip(u_e + d, lo_u, hi_u), 1, "right")[:, self.axis],
+                                    np.atleast_1d(target), lo, hi, xtol=1e-17)
+                out[near] = u_e + du
+            else:
+                target = self._x_minus(u_e, u[near] - u_e)
+                t_other = (0.0 if tau_e > 0 else self.duration) - tau_e  # to the other end
+                lo = np.full(target.shape, min(0.0, t_other))
+                hi = np.full(target.shape, max(0.0, t_other))
+                dt = solve_monotone(lambda d, tau_e=tau_e: self._tau_minus(tau_e, d),
+                                    lambda d, tau_e=tau_e: self.axis_motion(tau_e + d)[1],
+                                    np.atleast_1d(target), lo, hi, xtol=1e-17)
+                out[near] = tau_e + dt
+        return out
+
     def _u_of_x(self, x: np.ndarray) -> np.ndarray:
         k = self.axis
         lo = np.full(x.shape, min(self.u_start, self.u_end))
@@ -169,6 +253,8 @@ class AxisMotionArc(Segment):
         k = self.axis
         x, v, a = self.axis_motion(tau)
         u = self._u_of_x(x)
+        if self._passages():
+            u = self._near_passage(u, tau, "u")
         d = self.path.derivatives(u)
         # at u_end the segment's own piece is the one to the left (a joint may follow,
         # where side="right" gives the next piece's derivatives, e.g. x_k' = 0)
@@ -186,11 +272,14 @@ class AxisMotionArc(Segment):
         x = self.path.evaluate(u, 0)[:, self.axis]
         lo = np.zeros(u.shape)
         hi = np.full(u.shape, self.duration)
-        return solve_monotone(
+        tau = solve_monotone(
             lambda tt: self.axis_motion(tt)[0],
             lambda tt: self.axis_motion(tt)[1],
             x, lo, hi,
         )
+        if self._passages():
+            tau = self._near_passage(u, tau, "tau")
+        return tau
 
     def to_dict(self) -> dict[str, Any]:
         d = super().to_dict()

@@ -56,6 +56,8 @@ GRID = 49
 CROSS_TOL = 1e-11
 #: normalized margin below which a limit counts as touched (the back-off point Q)
 TOUCH_TOL = 1e-6
+#: a local minimum of a tracked margin above this is not a candidate touch
+TRACK_SKIP = 0.05
 #: maximum number of events in one run and back-offs in one pass
 MAX_EVENTS = 400
 MAX_BACKOFFS = 200
@@ -90,6 +92,56 @@ class Trajectory:
             uu = np.clip(u[m], arc.u_start, arc.u_end)
             out[m] = _s_at_u(arc, uu)
         return out
+
+    def arc_at(self, u: float) -> Segment | None:
+        return next((a for a in self.arcs if a.u_start <= u <= a.u_end), None)
+
+
+@dataclass
+class Branch:
+    """One backward trajectory in forward time: ``arcs`` lead to rest at the span end;
+    the first ``n_run`` of them are the maximal-jerk run, up to the limit it crossed."""
+
+    arcs: list[Segment]
+    n_run: int
+
+    def __post_init__(self) -> None:
+        self.run = Trajectory(self.arcs[:self.n_run])
+        self.lo, self.hi = self.arcs[0].u_start, self.arcs[self.n_run - 1].u_end
+
+
+@dataclass
+class LandingSet:
+    """The backward trajectories a forward connection may land on (step 5).
+
+    Each branch is a complete trajectory in forward time from some state to rest at
+    the span end: the backward pass up to one of its maximal-jerk runs, with that run
+    kept up to the limit it crossed (every point of it reaches rest at the end). The
+    barrier of the forward pass is the upper envelope of the runs (the minimal-jerk
+    back-off arcs between them bound nothing: a forward trajectory may pass above
+    them with a lower u-ddot); +inf where no run covers u.
+    """
+
+    branches: list[Branch] = field(default_factory=list)
+
+    def s_at(self, u: np.ndarray) -> np.ndarray:
+        u = np.atleast_1d(u)
+        out = np.full(u.shape, -np.inf)
+        for b in self.branches:
+            m = (u >= b.lo) & (u <= b.hi)
+            if m.any():
+                out[m] = np.maximum(out[m], b.run.s_at(u[m]))
+        return np.where(out == -np.inf, np.inf, out)
+
+    def branch_at(self, u: float, s: float) -> Branch | None:
+        """The branch whose run at u is closest to ``s`` (the one a landing touched)."""
+        best, gap = None, np.inf
+        for b in self.branches:
+            if b.lo <= u <= b.hi:
+                d = abs(float(b.run.s_at(np.array([u]))[0]) - s)
+                if d < gap:
+                    best, gap = b, d
+        return best
 
 
 def _s_at_u(arc: Segment, u: np.ndarray) -> np.ndarray:
@@ -196,7 +248,7 @@ def cut(arc: Segment, tau_lo: float, tau_hi: float) -> Segment:
 
 # ====================================================================== margins
 def _margins(model: SpanModel, arc: Segment, c: Control, mode: int, tau: np.ndarray,
-             barrier: Trajectory | None, side: str = "right"):
+             barrier: LandingSet | None, side: str = "right"):
     """Normalized switch and violation margins along ``arc`` at local times ``tau``.
 
     Returns (switch, viol, labels_switch, labels_viol, states); each margin array has
@@ -248,7 +300,8 @@ class Event:
 
 
 def scan(model: SpanModel, arc: Segment, tau_max: float, why: str, c: Control, mode: int,
-         barrier: Trajectory | None, track: tuple[str, ...] | None = None) -> Event:
+         barrier: LandingSet | None, track: tuple[str, ...] | None = None,
+         follow: bool = False) -> Event:
     """First event on ``arc`` in (0, tau_max]; sign change on a grid, then brentq.
 
     With ``track`` (a violation-margin label) that margin is *not* an event: the
@@ -310,7 +363,10 @@ def scan(model: SpanModel, arc: Segment, tau_max: float, why: str, c: Control, m
     if len(inner) >= 1:
         left, mid = allm[0:last - 1], inner
         right = allm[2:last + 1]
-        near = (mid <= left) & (mid <= right) & (mid < 0.05) & np.isfinite(mid)
+        # strict on one side: a margin flat at a value (two axes tied on a straight
+        # line) is no minimum to polish
+        near = ((mid <= left) & (mid <= right) & ((mid < left) | (mid < right)) & (mid < 0.05)
+                & np.isfinite(mid))
         # a margin still falling into the cell of the first crossing may dip below 0 there
         if len(rows) and last >= 2:
             into = (allm[last - 1] < allm[last - 2]) & (allm[last - 1] < 0.05) & ~bad[last]
@@ -324,6 +380,8 @@ def scan(model: SpanModel, arc: Segment, tau_max: float, why: str, c: Control, m
                 cands.append((-1, int(col), tau[k - 1], float(res.x)))
     low = float(np.min(m_tr)) if m_tr is not None else float("nan")
     if not cands:
+        if follow:
+            return Event(why, tau_max, value=low)
         return _tracked(m_tr, tau, len(tau) - 1, f_tr) or Event(why, tau_max, value=low)
     best: tuple[float, int] | None = None
     for cand in cands:
@@ -336,7 +394,7 @@ def scan(model: SpanModel, arc: Segment, tau_max: float, why: str, c: Control, m
             best = (root, col)
     root, col = best
     k_end = int(np.searchsorted(tau, root))
-    tracked = _tracked(m_tr, tau, k_end, f_tr)
+    tracked = None if follow else _tracked(m_tr, tau, k_end, f_tr)
     if tracked is not None and tracked.tau < root:
         return tracked
     ev = _event_of(model, vlabels, sw.shape[1], col, root)
@@ -345,14 +403,17 @@ def scan(model: SpanModel, arc: Segment, tau_max: float, why: str, c: Control, m
 
 
 def _tracked(m: np.ndarray | None, tau: np.ndarray, k_end: int, f) -> Event | None:
-    """First local minimum of the tracked margin on grid points before ``k_end``."""
+    """First local minimum of the tracked margin on grid points before ``k_end``.
+
+    Minima well clear of the limit (normalized margin above TRACK_SKIP) are passed
+    over: the run goes on to the one that can become a touch."""
     if m is None:
         return None
     k_end = min(k_end, len(tau) - 1)
-    if k_end >= 1 and m[0] < m[1]:
+    if k_end >= 1 and m[0] < m[1] and m[0] <= TRACK_SKIP:
         return Event("tracked", 0.0, value=float(m[0]))
     for k in range(1, k_end):
-        if m[k] <= m[k - 1] and m[k] < m[k + 1]:
+        if m[k] <= m[k - 1] and m[k] < m[k + 1] and m[k] <= TRACK_SKIP:
             res = optimize.minimize_scalar(f, bounds=(tau[k - 1], tau[k + 1]), method="bounded",
                                            options={"xatol": 1e-15 * max(tau[-1], 1e-300)})
             val, x = (res.fun - CROSS_TOL / 2, float(res.x))
@@ -453,9 +514,9 @@ def decide(model: SpanModel, st: State, mode: int, side: str = "right",
 
 
 # ====================================================================== runs
-def run(model: SpanModel, st: State, t0: float, mode: int, barrier: Trajectory | None,
+def run(model: SpanModel, st: State, t0: float, mode: int, barrier: LandingSet | None,
         track: tuple[str, ...] | None = None, first: Control | None = None,
-        relax_control: bool = True):
+        relax_control: bool = True, follow: bool = False):
     """Follow the greedy rule of ``mode`` from ``st`` until the span ends, it stalls or
     a limit would be crossed. Returns (arcs, Outcome).
 
@@ -472,7 +533,7 @@ def run(model: SpanModel, st: State, t0: float, mode: int, barrier: Trajectory |
         if mode < 0 and st.s <= 1e-15 * model.s_scale and st.w <= 0:
             return arcs, Outcome("stall", st, t, value=low)
         arc, tau_max, why = build_arc(model, c, st, t)
-        ev = scan(model, arc, tau_max, why, c, mode, barrier, track)
+        ev = scan(model, arc, tau_max, why, c, mode, barrier, track, follow)
         if ev.kind != "tracked" and np.isfinite(ev.value):
             low = min(low, ev.value)
         if ev.tau > 0:
@@ -534,7 +595,7 @@ def _viable(model, traj, t, barrier, track=None) -> bool:
     return out.kind != "violation"
 
 
-def _touch_point(model: SpanModel, arcs: list[Segment], barrier: Trajectory | None,
+def _touch_point(model: SpanModel, arcs: list[Segment], barrier: LandingSet | None,
                  label: str, t_cross: float):
     """Where the critical back-off run touches the limit ``label``.
 
@@ -612,7 +673,7 @@ def _end_time(head: list[Segment]) -> float:
 
 
 def _vsc1_passage(model: SpanModel, traj: list[Segment], anchor: State, t_anchor: float,
-                  out: Outcome, barrier: Trajectory | None):
+                  out: Outcome, barrier: LandingSet | None, samples: int = 13):
     """Back-off onto a VSC1 passage: the minimal-jerk arc of the axis k that has its
     next x_k' = 0 at u0 reaches u0 with zero axis velocity (its cubic stationary
     exactly at x_k(u0)), then continues with the same axis jerk on the other side.
@@ -630,15 +691,14 @@ def _vsc1_passage(model: SpanModel, traj: list[Segment], anchor: State, t_anchor
     u0, k = ahead[0]
     x_star = float(model.path.evaluate(u0, 0)[k])
 
-    def k_arc(t: float):
+    def k_arc(t: float, pick: str):
         _, _, st = _state_on(traj, t)
         arcs, _ = run(model, st, t, -1, barrier)
-        best = None
-        for i, a in enumerate(arcs):
-            if isinstance(a, AxisMotionArc) and a.axis == k and a.u_start < u0 and a.j != 0:
-                best = i
-        if best is None:
+        idx = [i for i, a in enumerate(arcs)
+               if isinstance(a, AxisMotionArc) and a.axis == k and a.u_start < u0 and a.j != 0]
+        if not idx:
             raise _Undefined("no minimal-jerk arc of the axis reaches the VSC1")
+        best = idx[-1] if pick == "last" else idx[0]
         a = arcs[best]
         roots = [r for r in _poly_roots([a.j / 2, a.a0, a.v0]) if r > 0]
         if not roots:
@@ -649,39 +709,48 @@ def _vsc1_passage(model: SpanModel, traj: list[Segment], anchor: State, t_anchor
         scale = abs(x_star - a.x0) + 1e-300
         return direction * (x_star - x_s) / scale, arcs[:best], a, tau_s
 
-    def phi(t: float) -> float:
-        return k_arc(t)[0]
-
     t_end = out.t
-    ts = np.linspace(t_anchor, t_end, 13)
-    vals = []
-    for tt in ts:
-        try:
-            vals.append(phi(float(tt)))
-        except _Undefined:
-            vals.append(np.nan)
-    t_lo = t_hi = None
-    for i in range(len(ts) - 1, 0, -1):
-        if vals[i - 1] > 0 > vals[i]:
-            t_lo, t_hi = float(ts[i - 1]), float(ts[i])
-            break
-    if t_lo is None:
+    ts = np.linspace(t_anchor, t_end, samples)
+    found = None
+    # the axis arc that meets u0 is the last one of its axis in the run, or (when the
+    # run grazes a CASS just before u0 and comes back) the first one: phi of each is
+    # continuous in t_P; the latest root of either is the back-off point
+    for pick in ("last", "first"):
+        vals = []
+        for tt in ts:
+            try:
+                vals.append(k_arc(float(tt), pick)[0])
+            except _Undefined:
+                vals.append(np.nan)
+        for i in range(len(ts) - 1, 0, -1):
+            if found is not None and ts[i] <= found[0]:
+                break
+            if not vals[i - 1] > 0 > vals[i]:
+                continue
+            try:
+                t_star = optimize.brentq(lambda t, pick=pick: k_arc(t, pick)[0], float(ts[i - 1]),
+                                         float(ts[i]), xtol=4e-16 * max(1.0, ts[i]), rtol=1e-15)
+                got = k_arc(t_star, pick)
+            except (_Undefined, ValueError):
+                continue
+            forced = _forced_passage_arc(model, got[2], got[3], u0) if abs(got[0]) <= 1e-8 else None
+            if forced is not None and _passage_admissible(model, forced, barrier):
+                found = (t_star, got, forced)
+                break
+    if found is None:
         return None
-    try:
-        t_star = optimize.brentq(phi, t_lo, t_hi, xtol=4e-16 * max(1.0, t_hi), rtol=1e-15)
-        d, pre, a, tau_s = k_arc(t_star)
-    except (_Undefined, ValueError):
-        return None
-    if abs(d) > 1e-8:
-        return None
-    # the forced arc up to u0 must be admissible for every other limit
-    c = _control_of(a)
-    tau = np.linspace(0.0, tau_s * (1 - 1e-4), GRID)
-    sw, vi, _, _ = _margins(model, a, c, -1, tau, barrier)
-    if np.nanmin(vi) < -1e-7 or np.nanmin(np.where(np.isfinite(sw), sw, 1.0)) < -1e-7:
-        return None
-    path = model.path
-    d = path.derivatives(u0)
+    t_star, (_, pre, a, _), forced = found
+    head, _ = _truncate(traj, t_star)
+    return head, pre + [forced], Control("J", k, 1 if a.j > 0 else -1), t_star
+
+
+def _forced_passage_arc(model: SpanModel, a: AxisMotionArc, tau_s: float,
+                        u0: float) -> AxisMotionArc | None:
+    """The arc ``a`` of axis k continued to its stationary point tau_s, where it meets
+    the VSC1 passage u0 (zero slope of x_k there): s^2 = a_k / x_k'' and w follows
+    from the axis jerk, j_k = x_k''' s^3 + 3 x_k'' s w."""
+    k = a.axis
+    d = model.path.derivatives(u0)
     x2, x3 = float(d[2][k]), float(d[3][k])
     acc = a.a0 + a.j * tau_s
     if acc * x2 <= 0:
@@ -689,35 +758,55 @@ def _vsc1_passage(model: SpanModel, traj: list[Segment], anchor: State, t_anchor
     s_q = np.sqrt(acc / x2)
     w_q = (a.j - x3 * s_q**3) / (3 * x2 * s_q)
     q = State(u0, float(s_q), float(w_q))
-    forced = AxisMotionArc(path, a.control, a.t_start, a.t_start + tau_s, a.u_start, u0,
-                           a.start, q, axis=k, x0=a.x0, v0=a.v0, a0=a.a0, j=a.j)
-    head, _ = _truncate(traj, t_star)
-    return head, pre + [forced], Control("J", k, 1 if a.j > 0 else -1), t_star
+    return AxisMotionArc(model.path, a.control, a.t_start, a.t_start + tau_s, a.u_start, u0,
+                         a.start, q, axis=k, x0=a.x0, v0=a.v0, a0=a.a0, j=a.j)
 
 
-def _touch_backoff(model, traj, out, barrier):
+def _passage_admissible(model: SpanModel, a: AxisMotionArc, barrier: LandingSet | None) -> bool:
+    """The forced arc up to the passage must be admissible for every limit: no event
+    (a CASS the minimal-jerk rule would switch at, a crossed limit) before its end."""
+    c = _control_of(a)
+    end = a.duration * (1 - 1e-4)  # the closed form is 0/0 exactly at the passage
+    ev = scan(model, a, end, "passage", c, -1, barrier)
+    return ev.kind == "passage" and ev.tau >= end
+
+
+_MARGIN_LABELS = ("VLS1", "VLS2", "VLS3", "backward")
+
+
+def _touch_backoff(model, traj, out, barrier, t_anchor: float | None = None,
+                   thorough: bool = False):
     """Step 2.3 as a continuous root: the latest P whose minimal-jerk run just touches
-    the crossed limit. phi(t_P) = first local minimum of that limit's margin along the
-    run from P (negative when the run crosses it); P solves phi = 0 by brentq after
-    bracketing on the arc starts. Returns (head, arcs P..Q) or None when phi is not
-    defined (another limit is crossed first, or the limit is not a margin), in which
-    case the caller falls back to bisection on viability."""
-    labels = (out.reason,)
-    for _ in range(3):  # the binding limit may be another one than the first crossed
-        if not all(lb.startswith(("VLS1", "VLS2", "VLS3", "backward")) for lb in labels):
-            return None
-        try:
-            return _touch_root(model, traj, out, barrier, labels)
-        except _Undefined as exc:
-            new = exc.args[0] if exc.args else ""
-            if new in labels:
-                return None
-            labels = labels + (new,)
+    a limit. phi(t_P) = the first local minimum near the limit of the tracked margins
+    along the run from P, relaxed on them (negative when the run crosses one); P solves
+    phi = 0 by brentq after bracketing on a sample of the trajectory (its arc starts
+    and points of the current run from ``t_anchor``). A run that crosses a limit not
+    yet tracked makes phi undefined there; that limit is tracked in the next round.
+    Returns (head, arcs P..Q, touched label) or None; the caller then falls back to
+    bisection on viability."""
+    # a quick search on the arc starts first; a thorough one (a sample of the current
+    # run, and the edge of phi's domain) only when that finds nothing
+    for deep in ((False, True) if thorough else (False,)):
+        labels = (out.reason,)
+        for _ in range(4):  # the binding limit may be another one than the first crossed
+            if not all(lb.startswith(_MARGIN_LABELS) for lb in labels):
+                break
+            found, seen = _touch_root(model, traj, out, barrier, labels,
+                                      t_anchor if deep else None)
+            if found is not None:
+                return found
+            new = tuple(lb for lb in dict.fromkeys(seen)
+                        if lb.startswith(_MARGIN_LABELS) and lb not in labels)
+            if not new:
+                break
+            labels = labels + new
     return None
 
 
-def _touch_root(model, traj, out, barrier, labels):
+def _touch_root(model, traj, out, barrier, labels, t_anchor):
+    """(touch or None, labels of the limits that made phi undefined)."""
     memo: dict[float, tuple] = {}
+    seen: list[str] = []
 
     def phi(t: float) -> float:
         _, _, st = _state_on(traj, t)
@@ -729,24 +818,179 @@ def _touch_root(model, traj, out, barrier, labels):
             return 1.0 if not o.value < 0 else float(o.value)
         raise _Undefined(o.reason)
 
-    if True:
-        t_hi = out.t
-        f_hi = phi(t_hi)
-        if f_hi > 0:
-            return None
-        t_lo = None
-        for cand in sorted({_start_time(model, a) for a in traj if a.t_start < t_hi},
-                           reverse=True):
-            if phi(cand) > 0:
-                t_lo = cand
-                break
-            t_hi = cand
-        if t_lo is None:
-            return None
-        t_star = optimize.brentq(phi, t_lo, t_hi, xtol=4e-16 * max(1.0, t_hi), rtol=1e-15)
-        if t_star not in memo:
-            phi(t_star)
-    arcs, o = memo[t_star]
+    def value(t: float) -> float:
+        try:
+            return phi(t)
+        except _Undefined as exc:
+            seen.append(exc.args[0] if exc.args else "")
+            return float("nan")
+        except InfeasibleError:  # a run that chatters between controls: no value here
+            return float("nan")
+
+    t_end = out.t
+    cands = {_start_time(model, a) for a in traj if a.t_start < t_end}
+    if t_anchor is not None and t_anchor < t_end:
+        cands |= set(np.linspace(t_anchor, t_end, 13)[1:-1].tolist())
+    later_t, later_v = t_end, value(t_end)
+    for t in sorted(cands, reverse=True):
+        v = value(t)
+        if v > 0 and not later_v > 0:
+            lo, hi = t, later_t
+            if np.isnan(later_v):
+                if t_anchor is None:  # the quick search
+                    later_t, later_v = t, v
+                    continue
+                # phi stops being defined inside the cell: its last defined point may
+                # already be a crossing (bisection on definedness)
+                for _ in range(40):
+                    mid = 0.5 * (lo + hi)
+                    if mid <= lo or mid >= hi:
+                        break
+                    if np.isnan(value(mid)):
+                        hi = mid
+                    else:
+                        lo = mid
+                hi, lo = lo, t
+                if not value(hi) <= 0:
+                    later_t, later_v = t, v
+                    continue
+            try:
+                got = _polish_touch(model, traj, barrier, labels, phi, memo, lo, hi)
+            except _Undefined as exc:
+                seen.append(exc.args[0] if exc.args else "")
+                got = None
+            except ValueError:
+                got = None
+            if got is not None:
+                return got, seen
+        later_t, later_v = t, v
+    return None, seen
+
+
+def _landing_backoff(model: SpanModel, traj: list[Segment], t_anchor: float, out: Outcome,
+                     targets: LandingSet):
+    """Step 5 onto a branch of the backward pass: the latest P on the current run whose
+    minimal-jerk run lands tangentially on a branch. phi(t_P) = the first local minimum
+    of the margin to the branches along the run (other limits stay limits); its latest
+    sign change on a sample of the run is polished with brentq. Returns (head, arcs
+    P..Q, 'backward trajectory') or None."""
+    labels = ("backward trajectory",)
+    memo: dict[float, tuple] = {}
+
+    def phi(t: float) -> float:
+        # the whole minimal-jerk run from P (the branches are no limit for it), and
+        # the lowest margin to the branches along it, located to round-off
+        _, _, st = _state_on(traj, t)
+        arcs, o = run(model, st, t, -1, targets, labels, follow=True)
+        # the last local minimum of the margin to the branches along the run: the
+        # landing is the run's last contact with them (it may pass above a branch
+        # earlier: the branches bound nothing)
+        pts = []  # (arc index, local time) of a dense sample of the run
+        for i, a in enumerate(arcs):
+            if a.duration <= 0:
+                continue
+            n = int(np.clip(400 * abs(a.u_end - a.u_start) / (model.u_b - model.u_a), 17, 401))
+            for x in np.linspace(0.0, a.duration, n)[(1 if pts else 0):]:
+                pts.append((i, float(x)))
+        if not pts:
+            raise _Undefined("empty run")
+        uu = np.empty(len(pts))
+        ss = np.empty(len(pts))
+        for i in {p[0] for p in pts}:
+            sel = [k for k, p in enumerate(pts) if p[0] == i]
+            u_i, s_i, _, _ = _arc_state(arcs[i], np.array([pts[k][1] for k in sel]))
+            uu[sel], ss[sel] = u_i, s_i
+        m = (targets.s_at(uu) - ss) / model.s_scale
+        fin = np.isfinite(m)
+        mins = [k for k in range(1, len(m) - 1)
+                if fin[k] and m[k] <= m[k - 1] and m[k] < m[k + 1]]
+        if not mins:
+            raise _Undefined("no branch is reached")
+        k = mins[-1]
+        i, x = pts[k]
+        val = float(m[k])
+        a = arcs[i]
+
+        def f(x, a=a):
+            u1, s1, _, _ = _arc_state(a, np.array([x]))
+            return float((targets.s_at(u1) - s1)[0]) / model.s_scale
+
+        lo_x = pts[k - 1][1] if pts[k - 1][0] == i else 0.0
+        hi_x = pts[k + 1][1] if pts[k + 1][0] == i else a.duration
+        if hi_x > lo_x:
+            res = optimize.minimize_scalar(f, bounds=(lo_x, hi_x), method="bounded",
+                                           options={"xatol": 1e-15 * max(1.0, a.duration)})
+            if res.fun < val:
+                val, x = float(res.fun), float(res.x)
+        best = (val, i, x)
+        if not np.isfinite(best[0]):
+            raise _Undefined("no branch is reached")
+        val, i, x = best
+        if o.kind == "violation" and i == len(arcs) - 1 and x >= arcs[i].duration * (1 - 1e-9):
+            raise _Undefined(o.reason)  # still approaching a branch when a limit is crossed
+        q_arcs = arcs[:i] + ([cut(arcs[i], 0.0, x)] if x > 0 else [])
+        memo[t] = (q_arcs, Outcome("tracked", q_arcs[-1].end if q_arcs else st,
+                                   q_arcs[-1].t_end if q_arcs else t, value=val))
+        return val
+
+    def defined(t: float) -> bool:
+        try:
+            phi(t)
+            return True
+        except _Undefined:
+            return False
+
+    ts = np.linspace(t_anchor, out.t, 25)
+    vals = []
+    for tt in ts:
+        try:
+            vals.append(phi(float(tt)))
+        except _Undefined:
+            vals.append(np.nan)
+    for i in range(len(ts) - 1, 0, -1):
+        lo, hi = float(ts[i - 1]), float(ts[i])
+        if not vals[i - 1] > 0 and not np.isnan(vals[i]):
+            continue
+        if np.isnan(vals[i]) and not np.isnan(vals[i - 1]):
+            # phi stops being defined inside the cell: its last defined point may
+            # already be a crossing (bisection on definedness)
+            for _ in range(60):
+                mid = 0.5 * (lo + hi)
+                if defined(mid):
+                    lo = mid
+                else:
+                    hi = mid
+            hi = lo
+            lo = float(ts[i - 1])
+            if not phi(lo) > 0 >= phi(hi):
+                # the sign change may sit in the narrow defined end of the cell
+                sub = np.linspace(lo, hi, 17)
+                sv = [phi(float(x)) for x in sub]
+                cells = [c for c in range(16) if sv[c] > 0 >= sv[c + 1]]
+                if not cells:
+                    continue
+                lo, hi = float(sub[cells[-1]]), float(sub[cells[-1] + 1])
+        elif np.isnan(vals[i]) or not vals[i] <= 0:
+            continue
+        try:
+            got = _polish_touch(model, traj, targets, labels, phi, memo, lo, hi)
+        except (_Undefined, ValueError):
+            continue
+        if got is not None:
+            return got
+    return None
+
+
+def _polish_touch(model, traj, barrier, labels, phi, memo, lo: float, hi: float):
+    """brentq on phi in the bracket [lo, hi], then the checks of :func:`_accept_touch`."""
+    t_star = optimize.brentq(phi, lo, hi, xtol=4e-16 * max(1.0, hi), rtol=1e-15)
+    if t_star not in memo:
+        phi(t_star)
+    return _accept_touch(model, traj, barrier, labels, t_star, *memo[t_star])
+
+
+def _accept_touch(model, traj, barrier, labels, t_star, arcs, o):
+    """The touch found at back-off time t_star, checked: (head, arcs P..Q, label) or None."""
     if o.kind != "tracked" or abs(o.value) > TOUCH_TOL or not arcs:
         return None
     head, P = _truncate(traj, t_star)
@@ -769,7 +1013,8 @@ def _touch_root(model, traj, out, barrier, labels):
         # a landing must be tangent: the trajectories share u-ddot there as well (a
         # minimum of several tracked margins can be a kink, not a touch)
         q = arcs[-1].end
-        seg = next((b for b in barrier.arcs if b.u_start <= q.u <= b.u_end), None)
+        branch = barrier.branch_at(q.u, q.s)
+        seg = branch.run.arc_at(q.u) if branch is not None else None
         if seg is None:
             return None
         w_b = float(seg.state(seg.time_at(q.u))[2][0])
@@ -809,12 +1054,29 @@ def _bisect_backoff(model, traj, out, barrier, track):
     return t_lo, t_hi
 
 
-def greedy_pass(model: SpanModel, barrier: Trajectory | None = None):
+def greedy_pass(model: SpanModel, barrier: LandingSet | None = None, partial: bool = False,
+                landing: LandingSet | None = None, thorough: bool = False):
     """Steps 1-3 of FP_CJ from (u_a, 0, 0); with a barrier, step 5 as well.
 
-    Returns (arcs, how) where how is 'end' (the span end was reached) or the index of
-    the first arc at which the plan continues on the barrier ('landed').
+    Returns (arcs, how) where how is 'end' (the span end was reached) or 'landed' (the
+    plan continues on the barrier from the end of the arcs). With ``partial`` (the
+    backward pass), it returns (branches, how) instead: every maximal-jerk run with the
+    trajectory before it, each up to the limit it crossed (see :class:`LandingSet`);
+    a case the construction cannot resolve ends the pass there (how = 'partial').
     """
+    if not partial:
+        return _greedy_pass(model, barrier, None, landing, thorough)
+    branches: list[tuple[list[Segment], int]] = []
+    try:
+        _, how = _greedy_pass(model, barrier, branches, landing, thorough)
+        return branches, how
+    except InfeasibleError:
+        return branches, "partial"
+
+
+def _greedy_pass(model: SpanModel, barrier: LandingSet | None,
+                 branches: list[tuple[list[Segment], int]] | None,
+                 landing: LandingSet | None = None, thorough: bool = False):
     traj: list[Segment] = []
     st, t = State(model.u_a, 0.0, 0.0), 0.0
     last_q = -np.inf
@@ -823,6 +1085,8 @@ def greedy_pass(model: SpanModel, barrier: Trajectory | None = None):
         arcs, out = run(model, st, t, +1, barrier, first=first_c)
         first_c = None
         traj += arcs
+        if branches is not None and arcs:
+            branches.append((list(traj), len(arcs)))
         if out.kind == "end":
             return traj, "end"
         if out.kind == "stall":
@@ -837,10 +1101,17 @@ def greedy_pass(model: SpanModel, barrier: Trajectory | None = None):
                 step="start", u=st.u)
         # ---- step 2.3: back off to the latest point P whose minimal-jerk run touches the
         # limit (continuous root); bisection on viability where that is not defined
-        touch = _touch_backoff(model, traj, out, barrier)
+        touch = _touch_backoff(model, traj, out, barrier, t, thorough)
         if touch is not None and touch[1][-1].end.u <= last_q + 1e-12 * (model.u_b - model.u_a):
             touch = None  # no progress: the touch point is the one just left
-        passage = _vsc1_passage(model, traj, st, t, out, barrier)
+        if landing is not None:
+            # step 5 onto a later branch of the backward pass: the latest P whose
+            # minimal-jerk run lands on one of them (they bound nothing themselves)
+            land = _landing_backoff(model, traj, t, out, landing)
+            if land is not None and land[2] == "backward trajectory" and (
+                    touch is None or _end_time(land[0]) > _end_time(touch[0])):
+                touch = land
+        passage = _vsc1_passage(model, traj, st, t, out, barrier, 41 if thorough else 13)
         if passage is not None and (touch is None or passage[3] > _end_time(touch[0])):
             head, q_arcs, first_c, _ = passage
             traj = head + q_arcs
@@ -865,6 +1136,10 @@ def greedy_pass(model: SpanModel, barrier: Trajectory | None = None):
             raise InfeasibleError(
                 f"FP_CJ: back-off from u = {P.u:.6g} is not viable ({out_m.reason})",
                                   step="back-off", u=P.u)
+        if branches is not None and out_m.kind == "stall":
+            # the backward pass ends here: the minimal-jerk run from P comes to rest
+            # inside the span, so it bounds nothing (the run up to the crossing does)
+            return head, "partial"
         label = out_hi.reason
         val, i, tau = (_touch_point(model, minus, barrier, label, out_hi.t) if minus
                        else (np.inf, 0, 0.0))
@@ -903,27 +1178,55 @@ def _land(traj: list[Segment], backward: list[Segment]) -> list[Segment]:
 
 
 def plan_span(path: Path, limits: Limits, u_a: float, u_b: float, **options: Any):
-    """FP_CJ on the span [u_a, u_b]: segments (times from 0) and diagnostics."""
+    """FP_CJ on the span [u_a, u_b]: segments (times from 0) and diagnostics.
+
+    The construction runs in two depths. The quick one takes the backward trajectory
+    as the maximal-jerk run from rest up to the first limit it meets, and searches
+    back-off points on the arc starts. When it cannot resolve the span, the thorough
+    one runs: the backward pass with its own back-offs (every maximal-jerk run of it a
+    landing target), back-off searches on a sample of each run including the edge of
+    the search function's domain, and denser VSC1 passage searches.
+    """
+    try:
+        return _plan_span(path, limits, u_a, u_b, thorough=False)
+    except InfeasibleError as quick:
+        try:
+            return _plan_span(path, limits, u_a, u_b, thorough=True)
+        except InfeasibleError as deep:
+            raise InfeasibleError(f"{deep} (the quick search: {quick})", step=deep.step,
+                                  u=deep.u) from deep
+
+
+def _plan_span(path: Path, limits: Limits, u_a: float, u_b: float, thorough: bool):
     model = SpanModel(path, limits, u_a, u_b)
     rev_model = SpanModel(ReversedPath(path, u_a, u_b), limits, u_a, u_b)
-    # Step 4, backward trajectory: the maximal-jerk run from (u_b, 0, 0) in reversed
-    # time, up to the first limit it would cross. Every point of it can be continued
-    # admissibly to rest at u_b, so it is a valid landing set for the connection; the
-    # forward pass handles every interior limit itself with its own back-offs, so the
-    # backward pass needs no back-off of its own (below its reach s_b = +inf).
-    back_rev, _ = run(rev_model, State(u_a, 0.0, 0.0), 0.0, +1, None)
-    if not back_rev:
+    # Step 4, backward trajectory: the greedy construction from (u_b, 0, 0) in reversed
+    # time. Every maximal-jerk run of it, up to the limit it crossed, is a branch of
+    # the landing set: each of its points can be continued admissibly to rest at u_b.
+    # The quick depth keeps only the first run; the thorough one the pass with its own
+    # back-offs, as far as it resolves. Step 5 is the forward pass landing on them.
+    if thorough:
+        rev_branches, _ = greedy_pass(rev_model, None, partial=True, thorough=True)
+    else:
+        first, _ = run(rev_model, State(u_a, 0.0, 0.0), 0.0, +1, None)
+        rev_branches = [(first, len(first))] if first else []
+    if not rev_branches:
         raise InfeasibleError("FP_CJ: no admissible motion into rest at the span end",
                               step="backward pass", u=u_b)
-    backward = unreverse(back_rev, path, u_a, u_b)
-    barrier = Trajectory(backward)
-    forward, how = greedy_pass(model, barrier)
+    every = LandingSet([Branch(unreverse(b, path, u_a, u_b), n) for b, n in rev_branches])
+    # only the first run, from rest, bounds the forward trajectory (a state above it
+    # cannot come to rest at u_b); the later ones are landing targets
+    barrier = LandingSet(every.branches[:1])
+    forward, how = greedy_pass(model, barrier, thorough=thorough,
+                               landing=every if len(every.branches) > 1 else None)
     if how != "landed":
         raise InfeasibleError("FP_CJ: the forward trajectory never met the backward one",
                               step="connection", u=u_b)
-    segs = _merge(_land(forward, backward))
+    q = forward[-1].end
+    branch = every.branch_at(q.u, q.s)
+    segs = _merge(_land(forward, branch.arcs))
     _final_check(model, segs)
-    diagnostics = {"forward": forward, "backward": backward}
+    diagnostics = {"forward": forward, "backward": branch.arcs}
     return segs, diagnostics
 
 

@@ -1,0 +1,73 @@
+"""Jerk arcs that end on a VSC1 passage (x_k' = 0 with the axis cubic stationary).
+
+There x(u) = x_k(t) has a double root: solved directly, u loses half its digits and
+u-dot, u-ddot and u''' (quotients by x_k') lose more. The arc solves the differences
+x(u) - x_e = x_k(t) - x_e instead. Reference: the same motion solved with mpmath at
+50 digits (independent of the planner's arithmetic)."""
+
+from __future__ import annotations
+
+import mpmath as mp
+import numpy as np
+import pytest
+
+import feedplan as fp
+from feedplan.arcs import AxisMotionArc, State
+
+PATH = fp.Polynomial([[0, 10], [0, 100, -400, 300]])  # y' = 0 at u0 = (8 - sqrt 28)/18
+U0 = (8 - np.sqrt(28)) / 18
+J, TS, S0 = -1e4, 0.05, 1.7
+
+
+def _y(u):
+    return 100 * (3 * u**3 - 4 * u**2 + u)
+
+
+@pytest.fixture(scope="module")
+def passage_arc():
+    # y(t) = y(u0) + a_s (t - TS)^2 / 2 + J (t - TS)^3 / 6: stationary at t = TS, u = u0,
+    # where u-dot = S0 (a_s = y''(u0) S0^2)
+    y_star = float(PATH.evaluate(U0, 0)[1])
+    a_s = float(PATH.evaluate(U0, 2)[1]) * S0**2
+    x0 = y_star + a_s * TS**2 / 2 - J * TS**3 / 6
+    v0 = -a_s * TS + J * TS**2 / 2
+    a0 = a_s - J * TS
+    u_a = float(mp.findroot(lambda u: _y(u) - x0, 0.09))
+    arc = AxisMotionArc(PATH, "-Jy", 0.0, TS, u_a, U0, State(u_a, 0.0, 0.0), State(U0, S0, 0.0),
+                        axis=1, x0=x0, v0=v0, a0=a0, j=J)
+    return arc, y_star, a_s
+
+
+def _reference(t, a_s):
+    # the intended motion: stationary exactly at the path's y(u0) (in 50 digits)
+    mp.mp.dps = 50
+    t = mp.mpf(t)
+    y_star = _y(mp.mpf(U0))
+
+    def u_of(tt):
+        target = y_star + (tt - TS) ** 2 * (mp.mpf(a_s) / 2 + (tt - TS) * mp.mpf(J) / 6)
+        return mp.findroot(lambda u: _y(u) - target, mp.mpf(U0) - S0 * (TS - tt))
+
+    return [float(mp.diff(u_of, t, k)) for k in range(3)]
+
+
+@pytest.mark.parametrize("frac", [1e-2, 1e-3, 1e-4, 1e-5, 1e-6])
+def test_state_near_the_passage_keeps_its_digits(passage_arc, frac):
+    arc, _, a_s = passage_arc
+    t = TS * (1 - frac)
+    u_ref, s_ref, w_ref = _reference(t, a_s)
+    u, s, w, _ = arc.state(np.array([t]))
+    # the arc's constants x0, v0, a0 are rounded: u is defined to ~eps |y| / |y'(u)|,
+    # about 4e-15 at frac = 1e-2 (solved directly, the double root gives 2e-13 at 1e-4)
+    assert u[0] == pytest.approx(u_ref, abs=1e-14)
+    assert s[0] == pytest.approx(s_ref, rel=1e-9)
+    # w = (a - y'' s^2) / y' divides a cancellation by y' ~ frac: 1e-6 relative at 1e-4
+    if frac >= 1e-4:
+        assert w[0] == pytest.approx(w_ref, rel=1e-5)
+
+
+def test_time_at_near_the_passage_inverts_state(passage_arc):
+    arc, _, _ = passage_arc
+    t = TS * (1 - np.array([1e-2, 1e-4, 1e-6, 1e-8]))
+    u = arc.state(t)[0]
+    assert arc.time_at(u) == pytest.approx(t, abs=1e-13)
