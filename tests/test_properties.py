@@ -248,8 +248,10 @@ def check_verify(plan) -> None:
     ver = feedplan.verify(plan, period=plan.total_time / 400, rtol=1e-6)
     if not ver.ok and all(p.ok for d in ver.peaks.values() for p in d.values()):
         # only the rest check failed: a one-sided stencil of one period cannot see the
-        # rest when the plan reaches its feed in less than a period; check on a finer grid
-        ver = feedplan.verify(plan, period=plan.total_time / 20_000, rtol=1e-6)
+        # rest when the plan reaches its feed in less than a period; check on a grid
+        # that resolves the first and the last segment (the start and the stop)
+        ends = min(plan.segments[0].duration, plan.segments[-1].duration)
+        ver = feedplan.verify(plan, period=min(plan.total_time / 20_000, ends / 8), rtol=1e-6)
     assert ver.ok, repr(ver)
 
 
