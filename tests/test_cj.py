@@ -169,3 +169,19 @@ def test_ellipse_arc_against_shooting():
     v = fp.verify(plan, period=1e-4)
     assert v.ok, v
     assert {s.control[1:] for s in plan.segments} == {"Jx", "Jy"}
+
+
+def test_peak_ratios_skip_the_0_over_0_at_a_vsc1_passage():
+    # found by the large property profile: this arc turns through x' = 0 and y' = 0,
+    # and segments end on those VSC1 passages, where the third derivative of u is 0/0
+    # in closed form; the plan's peak jerk ratios read 1.3e10 from that alone.
+    # Reference: the independent sampled check on positions.
+    path = fp.Arc([1.0, -2.0], 1.5, 0.11272, 0.11272 + 4.148131502417065)
+    limits = fp.Limits(vmax=216.67851601979362, amax=(465.85612464195015, 270.4507262997373),
+                       jmax=(963754.8471192743, 1365.1936658313375))
+    plan = fp.plan(path, limits)
+    v = fp.verify(plan, period=plan.total_time / 4000)
+    assert v.ok, v
+    jerk = plan.peak_ratios()["jerk"]
+    assert max(jerk.values()) <= 1 + 1e-6
+    assert jerk["y"] == pytest.approx(v.ratios()["jerk"]["y"], rel=1e-3)

@@ -130,7 +130,15 @@ class Plan:
                                    for k in range(dim)}
         J = self.limits.jerk(dim)
         if J is not None and self.method == "cj":
-            out["jerk"] = {axis_name(k): float(np.nanmax(np.abs(jerk[:, k])) / J[k])
+            # the jerk on interior points only: at a segment end on a VSC1 passage
+            # (zero slope of the control axis) the third derivative of u is 0/0 in
+            # closed form; the planner's final check samples the same way
+            ti = np.concatenate([s.t_start + s.duration * np.linspace(1e-4, 1 - 1e-4,
+                                                                      points_per_segment)
+                                 for s in self.segments if s.duration > 0])
+            ui, si, wi, zi = self.state_at_time(ti)
+            _, _, _, jerk_i, _ = axis_kinematics(self.path, ui, si, wi, zi)
+            out["jerk"] = {axis_name(k): float(np.nanmax(np.abs(jerk_i[:, k])) / J[k])
                            for k in range(dim)}
         return out
 
