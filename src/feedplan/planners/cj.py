@@ -18,19 +18,22 @@ Algorithm (steps of the paper, with the numerical methods it leaves open made
 concrete):
 
 1. Backward pass: the greedy ``+`` construction on the reversed span, mapped back
-   to forward time. It gives the backward trajectory s_b(u).
-2. Forward pass with the backward trajectory as an extra limit s <= s_b(u).
-   Whenever a ``+`` run would cross a limit (VLS1, VSC1/2, VLS3 off ITR3, an
-   infeasible VLS2, or s_b), it backs off (step 2.3): the point P is the latest
-   point of the trajectory from which a minimal-jerk (``-``) run stays admissible
-   (*viable*: it stalls or ends the span without crossing a limit); P is found by
-   bisection on the trajectory's time, which brackets before polishing and picks
-   the largest P, as the greedy rule prescribes. The ``-`` run from P touches
-   the limit at Q (VSC1, VSC2, VSC3, the feed ITR3 or the backward trajectory).
-   From Q the ``+`` construction resumes (step 3); when Q is on the backward
-   trajectory, the J- arc P-Q is the connection of step 5 and the plan follows the
-   backward trajectory to the end. Axis switches at CASS crossings happen inside
-   runs, so connections that cross a CASS change axis at each crossing.
+   to forward time. The quick depth keeps its first maximal-jerk run (up to the
+   first limit it crosses); the thorough depth (run when the quick one cannot
+   resolve the span) the whole pass with its own back-offs, each maximal-jerk run of
+   it a landing target (:class:`LandingSet`). The first run bounds the forward pass:
+   s <= s_b(u).
+2. Forward pass. Whenever a ``+`` run would cross a limit (VLS1, VSC1/2, VLS3 off
+   ITR3, an infeasible VLS2, or s_b), it backs off (step 2.3): P is the latest point
+   of the trajectory whose minimal-jerk (``-``) run touches a limit, a VSC1 passage
+   or a landing target: a continuous function of P (the run's margin minimum, the
+   passage's stationary-point gap) brought to zero by brentq after bracketing, with
+   bisection on viability as the fallback. The ``-`` run from P reaches Q (VSC1,
+   VSC2, VSC3, the feed ITR3 or a backward trajectory). From Q the ``+``
+   construction resumes (step 3); when Q is on a backward trajectory, the J- arc
+   P-Q is the connection of step 5 and the plan follows that trajectory to the end.
+   Axis switches at CASS crossings happen inside runs, so connections that cross a
+   CASS change axis at each crossing.
 3. The assembled plan is checked against every limit on a dense grid of the
    closed forms; a violation raises ``InfeasibleError`` rather than returning.
 """
