@@ -159,8 +159,9 @@ class AxisMotionArc(Segment):
         a = self.a0 + tau * self.j
         return x, v, a
 
-    def _passages(self) -> list[tuple[float, float, float, float]]:
-        """Ends of the arc on a VSC1 passage: (u_e, tau_e, x_e, u at the other end).
+    def _passages(self) -> list[tuple[float, float, float, float, float]]:
+        """Ends of the arc on a VSC1 passage: (u_e, tau_e, v_e, a_e, u at the other end),
+        with the axis velocity and acceleration there (the cubic about tau_e).
 
         There x_k' = 0 and the axis cubic is stationary, so x(u) = x_k(tau) is a
         double root: solving it for u (or tau) directly loses half the digits, and
@@ -170,7 +171,7 @@ class AxisMotionArc(Segment):
         cached = self.__dict__.get("_passage_cache")
         if cached is not None:
             return cached
-        out: list[tuple[float, float, float, float]] = []
+        out: list[tuple[float, float, float, float, float]] = []
         du = self.u_end - self.u_start
         if du != 0 and self.duration > 0:
             k = self.axis
@@ -180,15 +181,14 @@ class AxisMotionArc(Segment):
             slope = abs(xs[1] - xs[0]) / abs(du)
             for u_e, tau_e, u_other, side in ends:
                 x1 = float(self.path.evaluate(u_e, 1, side)[k])
-                v_e = float(self.axis_motion(np.array([tau_e]))[1][0])
+                x_s, v_e, a_e = (float(q[0]) for q in self.axis_motion(np.array([tau_e])))
                 if abs(x1) > 1e-7 * slope or abs(v_e) > 1e-7 * slope * abs(du) / self.duration:
                     continue
                 x_e = float(self.path.evaluate(u_e, 0, side)[k])
                 # the cubic must be stationary at x_e itself, to round-off (an arc that
                 # turns short of the passage has a simple root there and needs no care)
-                x_s = float(self.axis_motion(np.array([tau_e]))[0][0])
                 if abs(x_s - x_e) <= 1e-11 * max(abs(x_e), abs(xs[1] - xs[0])):
-                    out.append((u_e, tau_e, x_e, u_other))
+                    out.append((u_e, tau_e, v_e, a_e, u_other))
         self.__dict__["_passage_cache"] = out
         return out
 
@@ -199,10 +199,10 @@ class AxisMotionArc(Segment):
         x1 = self.path._evaluate(np.clip(nodes, lo, hi), 1, "right")[:, self.axis]
         return du * (x1.reshape(du.size, _GL_NODES.size) @ _GL_WEIGHTS)
 
-    def _tau_minus(self, tau_e: float, dtau: np.ndarray) -> np.ndarray:
-        """x_k(tau_e + dtau) - x_k(tau_e), re-expanded about tau_e (exact cubic)."""
-        _, v, a = self.axis_motion(np.array([tau_e]))
-        return dtau * (float(v[0]) + dtau * (float(a[0]) / 2 + dtau * self.j / 6))
+    def _tau_minus(self, v_e: float, a_e: float, dtau: np.ndarray) -> np.ndarray:
+        """x_k(tau_e + dtau) - x_k(tau_e), re-expanded about tau_e (exact cubic), from the
+        axis velocity v_e and acceleration a_e at tau_e."""
+        return dtau * (v_e + dtau * (a_e / 2 + dtau * self.j / 6))
 
     def _near_passage(self, u: np.ndarray, tau: np.ndarray | None, want: str) -> np.ndarray:
         """Refine u (want='u', from tau) or tau (want='tau', from u) near a passage end."""
@@ -213,12 +213,12 @@ class AxisMotionArc(Segment):
         # axis turns an ulp early; the passage is the motion the arc stands for), so
         # both differences are taken from the passage itself
         lo_u, hi_u = min(self.u_start, self.u_end), max(self.u_start, self.u_end)
-        for u_e, tau_e, _, u_other in self._passages():
+        for u_e, tau_e, v_e, a_e, u_other in self._passages():
             near = np.abs(u - u_e) <= 0.25 * span
             if not near.any():
                 continue
             if want == "u":
-                target = self._tau_minus(tau_e, tau[near] - tau_e)
+                target = self._tau_minus(v_e, a_e, tau[near] - tau_e)
                 d_other = u_other - u_e
                 lo = np.full(target.shape, min(0.0, d_other))
                 hi = np.full(target.shape, max(0.0, d_other))
@@ -232,7 +232,7 @@ class AxisMotionArc(Segment):
                 t_other = (0.0 if tau_e > 0 else self.duration) - tau_e  # to the other end
                 lo = np.full(target.shape, min(0.0, t_other))
                 hi = np.full(target.shape, max(0.0, t_other))
-                dt = solve_monotone(lambda d, tau_e=tau_e: self._tau_minus(tau_e, d),
+                dt = solve_monotone(lambda d, v_e=v_e, a_e=a_e: self._tau_minus(v_e, a_e, d),
                                     lambda d, tau_e=tau_e: self.axis_motion(tau_e + d)[1],
                                     np.atleast_1d(target), lo, hi, xtol=1e-17)
                 out[near] = tau_e + dt
