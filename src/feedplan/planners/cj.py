@@ -321,10 +321,8 @@ def scan(model: SpanModel, arc: Segment, tau_max: float, why: str, c: Control, m
     tau = np.linspace(0.0, tau_max, n)
     if why in ("crit", "stall"):
         tau[-1] = tau_max * (1 - 1e-9)
-    if isinstance(arc, AxisMotionArc):
-        x1 = float(model.path.evaluate(arc.u_start, 1)[arc.axis])
-        if abs(x1) <= 1e3 * model.eps_slope:  # starts on a VSC1 passage: z is 0/0 there
-            tau[0] = tau_max * 1e-4  # (the closed form loses digits within ~1e-4 of it)
+    if _starts_on_passage(model, arc):  # z is 0/0 there: start the grid just inside
+        tau[0] = tau_max * 1e-4
     sw, vi, vlabels, _ = _margins(model, arc, c, mode, tau, barrier)
     allm = np.nan_to_num(np.hstack([sw, vi]), nan=-1.0)
     tcs = [sw.shape[1] + vlabels.index(lb) for lb in (track or ()) if lb in vlabels]
@@ -661,13 +659,19 @@ def _control_of(arc: Segment) -> Control:
     return Control(kind, arc.axis, 1 if arc.control[0] == "+" else -1)
 
 
+def _starts_on_passage(model: SpanModel, arc: Segment) -> bool:
+    """Whether ``arc`` starts on a VSC1 passage of its own axis (x_k' = 0), where the
+    third derivative of u is 0/0 in closed form."""
+    if not isinstance(arc, AxisMotionArc):
+        return False
+    return abs(float(model.path.evaluate(arc.u_start, 1)[arc.axis])) <= 1e3 * model.eps_slope
+
+
 def _start_time(model: SpanModel, arc: Segment) -> float:
     """A bracketing time at the start of ``arc``; just inside it when it starts on a
-    VSC1 passage of its own axis, where the closed form is 0/0."""
-    if isinstance(arc, AxisMotionArc):
-        x1 = float(model.path.evaluate(arc.u_start, 1)[arc.axis])
-        if abs(x1) <= 1e3 * model.eps_slope:
-            return arc.t_start + 1e-4 * arc.duration
+    VSC1 passage of its own axis."""
+    if _starts_on_passage(model, arc):
+        return arc.t_start + 1e-4 * arc.duration
     return arc.t_start
 
 
@@ -694,9 +698,13 @@ def _vsc1_passage(model: SpanModel, traj: list[Segment], anchor: State, t_anchor
     u0, k = ahead[0]
     x_star = float(model.path.evaluate(u0, 0)[k])
 
+    runs: dict[float, list[Segment]] = {}  # the minimal-jerk run from each time tried
+
     def k_arc(t: float, pick: str):
-        _, _, st = _state_on(traj, t)
-        arcs, _ = run(model, st, t, -1, barrier)
+        if t not in runs:
+            _, _, st = _state_on(traj, t)
+            runs[t] = run(model, st, t, -1, barrier)[0]
+        arcs = runs[t]
         idx = [i for i, a in enumerate(arcs)
                if isinstance(a, AxisMotionArc) and a.axis == k and a.u_start < u0 and a.j != 0]
         if not idx:
@@ -844,16 +852,8 @@ def _touch_root(model, traj, out, barrier, labels, t_anchor):
                     later_t, later_v = t, v
                     continue
                 # phi stops being defined inside the cell: its last defined point may
-                # already be a crossing (bisection on definedness)
-                for _ in range(40):
-                    mid = 0.5 * (lo + hi)
-                    if mid <= lo or mid >= hi:
-                        break
-                    if np.isnan(value(mid)):
-                        hi = mid
-                    else:
-                        lo = mid
-                hi, lo = lo, t
+                # already be a crossing
+                hi = _domain_edge(lambda x: not np.isnan(value(x)), lo, hi, 40)
                 if not value(hi) <= 0:
                     later_t, later_v = t, v
                     continue
@@ -925,10 +925,6 @@ def _landing_backoff(model: SpanModel, traj: list[Segment], t_anchor: float, out
                                            options={"xatol": 1e-15 * max(1.0, a.duration)})
             if res.fun < val:
                 val, x = float(res.fun), float(res.x)
-        best = (val, i, x)
-        if not np.isfinite(best[0]):
-            raise _Undefined("no branch is reached")
-        val, i, x = best
         if o.kind == "violation" and i == len(arcs) - 1 and x >= arcs[i].duration * (1 - 1e-9):
             raise _Undefined(o.reason)  # still approaching a branch when a limit is crossed
         q_arcs = arcs[:i] + ([cut(arcs[i], 0.0, x)] if x > 0 else [])
@@ -943,6 +939,7 @@ def _landing_backoff(model: SpanModel, traj: list[Segment], t_anchor: float, out
         except _Undefined:
             return False
 
+
     ts = np.linspace(t_anchor, out.t, 25)
     vals = []
     for tt in ts:
@@ -956,15 +953,8 @@ def _landing_backoff(model: SpanModel, traj: list[Segment], t_anchor: float, out
             continue
         if np.isnan(vals[i]) and not np.isnan(vals[i - 1]):
             # phi stops being defined inside the cell: its last defined point may
-            # already be a crossing (bisection on definedness)
-            for _ in range(60):
-                mid = 0.5 * (lo + hi)
-                if defined(mid):
-                    lo = mid
-                else:
-                    hi = mid
-            hi = lo
-            lo = float(ts[i - 1])
+            # already be a crossing
+            hi = _domain_edge(defined, lo, hi, 60)
             if not phi(lo) > 0 >= phi(hi):
                 # the sign change may sit in the narrow defined end of the cell
                 sub = np.linspace(lo, hi, 17)
@@ -982,6 +972,20 @@ def _landing_backoff(model: SpanModel, traj: list[Segment], t_anchor: float, out
         if got is not None:
             return got
     return None
+
+
+def _domain_edge(defined, lo: float, hi: float, iterations: int) -> float:
+    """The last point of [lo, hi] where ``defined`` holds, by bisection (it holds at lo,
+    not at hi)."""
+    for _ in range(iterations):
+        mid = 0.5 * (lo + hi)
+        if mid <= lo or mid >= hi:
+            break
+        if defined(mid):
+            lo = mid
+        else:
+            hi = mid
+    return lo
 
 
 def _polish_touch(model, traj, barrier, labels, phi, memo, lo: float, hi: float):
