@@ -66,7 +66,7 @@ def _settings(key: str):
 # ----------------------------------------------------------------------------- bookkeeping
 STATS: dict[str, dict] = {m: {"plans": 0, "infeasible": 0, "reasons": Counter(),
                               "worst_peak_ratio": 0.0, "worst_case": None,
-                              "property_failures": []}
+                              "property_failures": [], "infeasible_cases": []}
                           for m in ("ca", "cj")}
 
 
@@ -235,6 +235,8 @@ def plan_or_reason(spec, lspec, method: str, c: float = 1.0, f: dict | None = No
         if c == 1.0 and not f:
             STATS[method]["infeasible"] += 1
             STATS[method]["reasons"][_reason(exc)] += 1
+            if len(STATS[method]["infeasible_cases"]) < 500:  # to reproduce them
+                STATS[method]["infeasible_cases"].append([spec, lspec, str(exc)[:300]])
         out = (None, str(exc))
     _CACHE[key] = out
     if LARGE and len(_CACHE) % 20 == 0:

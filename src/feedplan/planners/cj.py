@@ -731,7 +731,7 @@ def _vsc1_passage(model: SpanModel, traj: list[Segment], anchor: State, t_anchor
         for tt in ts:
             try:
                 vals.append(k_arc(float(tt), pick)[0])
-            except _Undefined:
+            except (_Undefined, InfeasibleError):  # a trial run that chatters: no value
                 vals.append(np.nan)
         for i in range(len(ts) - 1, 0, -1):
             if found is not None and ts[i] <= found[0]:
@@ -742,7 +742,7 @@ def _vsc1_passage(model: SpanModel, traj: list[Segment], anchor: State, t_anchor
                 t_star = optimize.brentq(lambda t, pick=pick: k_arc(t, pick)[0], float(ts[i - 1]),
                                          float(ts[i]), xtol=4e-16 * max(1.0, ts[i]), rtol=1e-15)
                 got = k_arc(t_star, pick)
-            except (_Undefined, ValueError):
+            except (_Undefined, ValueError, InfeasibleError):
                 continue
             forced = _forced_passage_arc(model, got[2], got[3], u0) if abs(got[0]) <= 1e-8 else None
             if forced is not None and _passage_admissible(model, forced, barrier):
@@ -761,7 +761,7 @@ def _forced_passage_arc(model: SpanModel, a: AxisMotionArc, tau_s: float,
     the VSC1 passage u0 (zero slope of x_k there): s^2 = a_k / x_k'' and w follows
     from the axis jerk, j_k = x_k''' s^3 + 3 x_k'' s w."""
     k = a.axis
-    d = model.path.derivatives(u0)
+    d = model.path.derivatives(u0, "left")  # the arc arrives from below u0 (a knot may be there)
     x2, x3 = float(d[2][k]), float(d[3][k])
     acc = a.a0 + a.j * tau_s
     if acc * x2 <= 0:
