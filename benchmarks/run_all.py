@@ -16,8 +16,7 @@ a weak z axis and a cubic B-spline; V, A and J for each):
   the same problem in this process, with their total times and ratios.
 
 It ends with the planning time against path length: a zig-zag polyline of 10, 100 and
-1000 stop-to-stop spans (FP_CA at all three; FP_CJ only where it is fast enough, see
-the note the report prints).
+1000 stop-to-stop spans, for FP_CA and FP_CJ (``--quick``: FP_CJ at 10 spans only).
 
 Run:  .venv/bin/python benchmarks/run_all.py [--quick] [--repeats N] [--out FILE]
 (``make bench`` runs it without options and writes benchmarks/REPORT.md.)
@@ -170,12 +169,22 @@ def ratio(a, b):
     return None if a is None or b is None else a / b
 
 
-def report(rows, scal, args, peers, cj_spans, wall) -> str:
+def _tree_state() -> tuple[str, bool]:
+    """(short commit, whether src/ or benchmarks/ have uncommitted edits), at the start."""
     try:
         commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
                                 text=True, cwd=HERE).stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain", "--", "../src", "."],
+                               capture_output=True, text=True, cwd=HERE).stdout
+        # the report this script writes does not count
+        dirty = any(not line.endswith("REPORT.md") for line in dirty.splitlines())
     except OSError:
-        commit = "?"
+        commit, dirty = "?", False
+    return commit or "?", dirty
+
+
+def report(rows, scal, args, peers, cj_spans, wall, tree) -> str:
+    commit, dirty = tree
     import numpy
 
     vers = [f"python {platform.python_version()}", f"numpy {numpy.__version__}"]
@@ -191,7 +200,7 @@ def report(rows, scal, args, peers, cj_spans, wall) -> str:
         "",
         f"Written by `benchmarks/run_all.py{' --quick' if args.quick else ''}` "
         f"(`make bench`) on {datetime.datetime.now(datetime.UTC):%Y-%m-%d %H:%M} UTC at "
-        f"commit {commit} (plus uncommitted edits in the tree then); {', '.join(vers)}; "
+        f"commit {commit}{' (plus uncommitted edits)' if dirty else ''}; {', '.join(vers)}; "
         f"{platform.machine()}, shared 2-core machine (planning times are wall-clock "
         f"medians and vary with the load). Total run {wall:.0f} s.",
         "",
@@ -263,8 +272,8 @@ def report(rows, scal, args, peers, cj_spans, wall) -> str:
         "",
         "A zig-zag polyline of n lines (10 mm along x, 5 mm across; every corner is a "
         "stop, so n stop-to-stop spans); V = 100, A = 1000, J = 2e4. FP_CA at 10, 100 "
-        f"and 1000 spans; FP_CJ only at {', '.join(map(str, cj_spans))} spans (it takes "
-        "seconds per span on this machine, so 1000 spans would take most of an hour).",
+        f"and 1000 spans; FP_CJ at {', '.join(map(str, cj_spans))} spans (one planning "
+        "run each).",
         "",
         "| spans | length [mm] | T FP_CA [s] | FP_CA plan [s] | per span [ms] "
         "| T FP_CJ [s] | FP_CJ plan [s] | per span [ms] |",
@@ -280,6 +289,9 @@ def report(rows, scal, args, peers, cj_spans, wall) -> str:
         r1 = scal[-1]["ca_s"] / scal[0]["ca_s"]
         out += ["", f"FP_CA planning time, 1000 spans / 10 spans: {r1:.1f} "
                     f"(linear would be 100)."]
+        if "cj_s" in scal[-1] and "cj_s" in scal[0]:
+            r2 = scal[-1]["cj_s"] / scal[0]["cj_s"]
+            out += [f"FP_CJ planning time, {scal[-1]['spans']} spans / 10 spans: {r2:.1f}."]
     return "\n".join(out) + "\n"
 
 
@@ -314,14 +326,15 @@ def main() -> None:
         peers["casadi"] = True
     except ImportError:
         print("casadi not installed: no collocation optimum")
+    tree = _tree_state()
     t0 = time.perf_counter()
     cases = suite()[:2] if args.quick else suite()
     rows = [run_case(n, p, lim, args.repeats, args.cj_repeats, args.quick, peers)
             for n, p, lim in cases]
-    cj_spans = (10,)
+    cj_spans = (10,) if args.quick else (10, 100, 1000)
     print("== scaling", flush=True)
     scal = scaling(args.repeats, cj_spans)
-    text = report(rows, scal, args, peers, cj_spans, time.perf_counter() - t0)
+    text = report(rows, scal, args, peers, cj_spans, time.perf_counter() - t0, tree)
     FsPath(args.out).write_text(text)
     print(text)
     print(f"written to {args.out}")
