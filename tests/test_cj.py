@@ -185,3 +185,53 @@ def test_peak_ratios_skip_the_0_over_0_at_a_vsc1_passage():
     jerk = plan.peak_ratios()["jerk"]
     assert max(jerk.values()) <= 1 + 1e-6
     assert jerk["y"] == pytest.approx(v.ratios()["jerk"]["y"], rel=1e-3)
+
+
+# ------------------------------------------------------------------ straight spans
+LINE_CASES = {
+    # jerk only: +J, -J, -J, +J
+    "jerk only": (fp.Line([0, 0], [100, 0]), fp.Limits(jmax=1e4), ["+Jx", "-Jx", "-Jx", "+Jx"]),
+    # the feed bound reached: a speed arc in the middle
+    "feed": (fp.Line([0, 0], [100, 0]), fp.Limits(vmax=50, jmax=1e4),
+             ["+Jx", "-Jx", "V", "-Jx", "+Jx"]),
+    # acceleration reached, the feed not (a short move)
+    "acceleration": (fp.Line([0, 0], [10, 5]), fp.Limits(vmax=100, amax=1000, jmax=2e4),
+                     ["+Jx", "+Ax", "-Jx", "-Jx", "-Ax", "+Jx"]),
+    # 3 axes, y binds (A_k / |d_k| and J_k / |d_k| smallest), moving toward -x
+    "3 axes": (fp.Line([0, 0, 0], [-3, 40, 2]),
+               fp.Limits(vmax=500, amax=(1000, 300, 50), jmax=(1e4, 5e3, 2e3)),
+               ["+Jy", "+Ay", "-Jy", "-Jy", "-Ay", "+Jy"]),
+}
+
+
+@pytest.mark.parametrize("name", list(LINE_CASES))
+def test_line_span_is_the_closed_form_scurve(name, monkeypatch):
+    # a straight span is planned as the seven-phase S-curve in closed form; checked
+    # against the shooting solution of its structure (exact switching conditions,
+    # DOP853), the sampled check, FP_CA (a relaxation), and the greedy construction
+    # (which cannot beat the optimum)
+    path, lim, labels = LINE_CASES[name]
+    plan = fp.plan(path, lim)
+    assert [s.control for s in plan.segments] == labels
+    assert plan.total_time == pytest.approx(reference_time(plan), rel=1e-9)
+    assert fp.verify(plan).ok
+    if lim.amax is not None:
+        assert plan.total_time >= fp.plan(path, lim, method="ca").total_time
+    from feedplan.planners import cj
+
+    monkeypatch.setattr(cj, "straight_span", lambda *args: None)
+    greedy = fp.plan(path, lim)
+    assert greedy.total_time >= plan.total_time * (1 - 1e-12)
+    assert greedy.total_time == pytest.approx(plan.total_time, rel=1e-9)
+
+
+def test_line_span_of_a_composite_uses_the_closed_form():
+    # the span views of a polyline with stops are straight: every span is an S-curve,
+    # and mirror-image lines take the same time
+    poly = fp.Composite([fp.Line([0, 0], [10, 5]), fp.Line([10, 5], [20, 0]),
+                         fp.Line([20, 0], [30, 5])])
+    lim = fp.Limits(vmax=100, amax=1000, jmax=2e4)
+    plan = fp.plan(poly, lim)
+    one = fp.plan(fp.Line([0, 0], [10, 5]), lim)
+    assert plan.total_time == pytest.approx(3 * one.total_time, rel=1e-12)
+    assert fp.verify(plan).ok

@@ -52,6 +52,7 @@ from ..limits import Limits, axis_name
 from ..paths.base import Path
 from ._phase import Control, SpanModel
 from ._reverse import ReversedPath, unreverse
+from ._scurve import scurve_phases, straight_span
 
 #: grid points per arc for event detection
 GRID = 49
@@ -1194,6 +1195,9 @@ def plan_span(path: Path, limits: Limits, u_a: float, u_b: float, **options: Any
     landing target), back-off searches on a sample of each run including the edge of
     the search function's domain, and denser VSC1 passage searches.
     """
+    line = straight_span(path, u_a, u_b)
+    if line is not None:
+        return _line_span(path, limits, u_a, u_b, line)
     try:
         return _plan_span(path, limits, u_a, u_b, thorough=False)
     except InfeasibleError as quick:
@@ -1202,6 +1206,44 @@ def plan_span(path: Path, limits: Limits, u_a: float, u_b: float, **options: Any
         except InfeasibleError as deep:
             raise InfeasibleError(f"{deep} (the quick search: {quick})", step=deep.step,
                                   u=deep.u) from deep
+
+
+def _line_span(path: Path, limits: Limits, u_a: float, u_b: float, r1: np.ndarray):
+    """A straight span: the seven-phase S-curve in closed form (:mod:`._scurve`), built
+    from the same arcs as the greedy construction (which finds the same profile)."""
+    model = SpanModel(path, limits, u_a, u_b)
+    ratio = np.abs(r1)
+    moving = ratio > 0
+    k_j = int(np.argmin(np.where(moving, model.J / np.where(moving, ratio, 1.0), np.inf)))
+    j = float(model.J[k_j] / ratio[k_j])
+    k_a, a = k_j, np.inf
+    if model.A is not None:
+        k_a = int(np.argmin(np.where(moving, model.A / np.where(moving, ratio, 1.0), np.inf)))
+        a = float(model.A[k_a] / ratio[k_a])
+    v = np.inf if model.V is None else float(model.V / np.linalg.norm(r1))
+    segs: list[Segment] = []
+    st, t = State(u_a, 0.0, 0.0), 0.0
+    phases = scurve_phases(u_b - u_a, v, a, j)
+    for i, (sign, kind, dur) in enumerate(phases):
+        if kind == "V":
+            c = Control("V")
+        else:
+            k = k_j if kind == "J" else k_a
+            c = Control(kind, k, sign * (1 if r1[k] > 0 else -1))
+        arc, tau_max, why = build_arc(model, c, st, t)
+        # the phase durations are exact; the arc's own end must agree with them (the
+        # last one ends with the axis at rest, a double root of its velocity that the
+        # polynomial root finder splits: to ~sqrt(eps) only)
+        if dur > tau_max * (1 + (1e-4 if i == len(phases) - 1 else 1e-9)):
+            raise InfeasibleError(
+                f"FP_CJ: the S-curve phase {c} of a straight span ends at {why} after "
+                f"{tau_max:.9g} s, before its {dur:.9g} s", step="straight span", u=st.u)
+        piece = cut(arc, 0.0, dur)
+        segs.append(piece)
+        st, t = piece.end, piece.t_end
+    _final_check(model, segs)
+    half = int(np.ceil(len(segs) / 2))
+    return segs, {"forward": segs[:half], "backward": segs[half:]}
 
 
 def _plan_span(path: Path, limits: Limits, u_a: float, u_b: float, thorough: bool):

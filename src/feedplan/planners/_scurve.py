@@ -1,0 +1,53 @@
+"""The time-optimal rest-to-rest S-curve on a straight, uniformly parametrized span.
+
+On r(u) = p0 + u L d (|d| = 1) every axis moves in proportion, so the per-axis bounds
+are bounds on u's own derivatives: u-dot <= V / L, |u-ddot| <= min_k A_k / (L |d_k|),
+|u-dddot| <= min_k J_k / (L |d_k|). The time-optimal motion over a distance D under
+such bounds is the classical seven-phase profile +J, [A], -J, [V], -J, [-A], +J (the
+bracketed phases only when that bound is reached). FP_CJ's greedy construction finds
+the same profile (every VLS is a plane there); this module writes it in closed form.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def scurve_phases(D: float, v: float, a: float, j: float) -> list[tuple[int, str, float]]:
+    """(sign, kind, duration) of each nonempty phase: kind "J" (u-dddot = sign j),
+    "A" (u-ddot = sign a) or "V" (u-dot = v); distance D, bounds v, a, j (inf allowed
+    for v and a, j finite)."""
+    # the acceleration half reaching peak u-dot vp: jerk phases of t_j, constant
+    # acceleration for t_a; it covers vp (2 t_j + t_a) / 2
+    def half(vp: float) -> tuple[float, float]:
+        if vp * j >= a * a:
+            return a / j, vp / a - a / j
+        return float(np.sqrt(vp / j)), 0.0
+
+    vp = v
+    t_j, t_a = half(vp) if np.isfinite(vp) else (np.inf, 0.0)
+    t_v = 0.0
+    if not np.isfinite(vp) or vp * (2 * t_j + t_a) > D:
+        # the feed bound is not reached: the two halves meet at vp
+        vp = (D * D * j / 4) ** (1 / 3)
+        if vp * j >= a * a:  # the acceleration bound is reached on the way
+            vp = 0.5 * a * (-a / j + np.sqrt((a / j) ** 2 + 4 * D / a))
+        t_j, t_a = half(vp)
+    else:
+        t_v = (D - vp * (2 * t_j + t_a)) / vp
+    phases = [(1, "J", t_j), (1, "A", t_a), (-1, "J", t_j), (1, "V", t_v),
+              (-1, "J", t_j), (-1, "A", t_a), (1, "J", t_j)]
+    return [p for p in phases if p[2] > 0]
+
+
+def straight_span(path, u_a: float, u_b: float) -> np.ndarray | None:
+    """r'(u) on [u_a, u_b] when the span is a straight line traversed uniformly (a
+    ``Line``, or a composite's span view of one ``Line`` piece); else None."""
+    from ..paths.primitives import Line
+    from ..programs import SpanView
+
+    if isinstance(path, SpanView) and len(path.pieces) == 1 and isinstance(path.pieces[0], Line):
+        return np.asarray(path.derivatives(0.5 * (u_a + u_b))[1], dtype=float)
+    if isinstance(path, Line):
+        return np.asarray(path.derivatives(0.5 * (u_a + u_b))[1], dtype=float)
+    return None
