@@ -1231,10 +1231,11 @@ def _line_span(path: Path, limits: Limits, u_a: float, u_b: float, r1: np.ndarra
             k = k_j if kind == "J" else k_a
             c = Control(kind, k, sign * (1 if r1[k] > 0 else -1))
         arc, tau_max, why = build_arc(model, c, st, t)
-        # the phase durations are exact; the arc's own end must agree with them (the
-        # last one ends with the axis at rest, a double root of its velocity that the
-        # polynomial root finder splits: to ~sqrt(eps) only)
-        if dur > tau_max * (1 + (1e-4 if i == len(phases) - 1 else 1e-9)):
+        # the phase durations are exact; the arc's own end must agree with them, except
+        # on the last phase: it ends at rest on the span end, a multiple root of the
+        # axis cubic that a polynomial root finder splits (found to ~1e-4 only; the
+        # final check below verifies the end state instead)
+        if i < len(phases) - 1 and dur > tau_max * (1 + 1e-9):
             raise InfeasibleError(
                 f"FP_CJ: the S-curve phase {c} of a straight span ends at {why} after "
                 f"{tau_max:.9g} s, before its {dur:.9g} s", step="straight span", u=st.u)
