@@ -81,6 +81,12 @@ class SpanView(Path):
         bps = np.asarray(path.breakpoints, dtype=float)
         inner = bps[(bps > a) & (bps < b)]
         self.breakpoints = np.clip((inner - a) / self.scale, 0.0, 1.0)
+        # one piece: the view's x maps to the piece's own parameter affinely, from the
+        # piece parameters of a and b (exact: x = 0 and 1 give them without the
+        # cancellation of a + (b - a) x - edge, which costs digits far along a program)
+        w0 = self._width[0]
+        self._v0 = float(np.clip((self.a - self._edges[0]) / w0, 0.0, 1.0))
+        self._v1 = float(np.clip((self.b - self._edges[0]) / w0, 0.0, 1.0))
         self._s0 = self._arc_at_global(np.array([self.a]))[0]
         self._s1 = self._arc_at_global(np.array([self.b]))[0]
 
@@ -94,10 +100,9 @@ class SpanView(Path):
 
     def _derivs(self, x: np.ndarray, side: str, orders: tuple[int, ...]) -> np.ndarray:
         if len(self.pieces) == 1 and not np.iscomplexobj(x):  # one piece: affine map only
-            w = self._width[0]
-            v = np.clip((self._global(x) - self._edges[0]) / w, 0.0, 1.0)
+            r = self._v1 - self._v0
+            v = np.clip(self._v0 + r * np.clip(x, 0.0, 1.0), 0.0, 1.0)
             p = self.pieces[0]
-            r = self.scale / w
             return np.stack([p._evaluate(v, k, side) * r**k for k in orders])
         u = self._global(np.real(x)) + (1j * self.scale * np.imag(x) if np.iscomplexobj(x)
                                         else 0.0)
