@@ -174,10 +174,10 @@ def _tree_state() -> tuple[str, bool]:
     try:
         commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
                                 text=True, cwd=HERE).stdout.strip()
-        dirty = subprocess.run(["git", "status", "--porcelain", "--", "../src", "."],
-                               capture_output=True, text=True, cwd=HERE).stdout
+        status = subprocess.run(["git", "status", "--porcelain", "--", "../src", "."],
+                                capture_output=True, text=True, cwd=HERE).stdout
         # the report this script writes does not count
-        dirty = any(not line.endswith("REPORT.md") for line in dirty.splitlines())
+        dirty = any(not line.endswith("REPORT.md") for line in status.splitlines())
     except OSError:
         commit, dirty = "?", False
     return commit or "?", dirty

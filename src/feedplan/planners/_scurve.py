@@ -24,17 +24,18 @@ def scurve_phases(D: float, v: float, a: float, j: float) -> list[tuple[int, str
             return a / j, vp / a - a / j
         return float(np.sqrt(vp / j)), 0.0
 
-    vp = v
-    t_j, t_a = half(vp) if np.isfinite(vp) else (np.inf, 0.0)
-    t_v = 0.0
-    if not np.isfinite(vp) or vp * (2 * t_j + t_a) > D:
-        # the feed bound is not reached: the two halves meet at vp
-        vp = (D * D * j / 4) ** (1 / 3)
-        if vp * j >= a * a:  # the acceleration bound is reached on the way
-            vp = 0.5 * a * (-a / j + np.sqrt((a / j) ** 2 + 4 * D / a))
-        t_j, t_a = half(vp)
-    else:
-        t_v = (D - vp * (2 * t_j + t_a)) / vp
+    if np.isfinite(v):
+        t_j, t_a = half(v)
+        if v * (2 * t_j + t_a) <= D:  # the feed bound is reached: cruise between halves
+            return _phases(t_j, t_a, (D - v * (2 * t_j + t_a)) / v)
+    # the two halves meet at the peak u-dot vp
+    vp = (D * D * j / 4) ** (1 / 3)
+    if vp * j >= a * a:  # the acceleration bound is reached on the way
+        vp = 0.5 * a * (-a / j + np.sqrt((a / j) ** 2 + 4 * D / a))
+    return _phases(*half(vp), 0.0)
+
+
+def _phases(t_j: float, t_a: float, t_v: float) -> list[tuple[int, str, float]]:
     phases = [(1, "J", t_j), (1, "A", t_a), (-1, "J", t_j), (1, "V", t_v),
               (-1, "J", t_j), (-1, "A", t_a), (1, "J", t_j)]
     return [p for p in phases if p[2] > 0]
@@ -46,8 +47,8 @@ def straight_span(path, u_a: float, u_b: float) -> np.ndarray | None:
     from ..paths.primitives import Line
     from ..programs import SpanView
 
-    if isinstance(path, SpanView) and len(path.pieces) == 1 and isinstance(path.pieces[0], Line):
-        return np.asarray(path.derivatives(0.5 * (u_a + u_b))[1], dtype=float)
-    if isinstance(path, Line):
-        return np.asarray(path.derivatives(0.5 * (u_a + u_b))[1], dtype=float)
-    return None
+    one_line = isinstance(path, SpanView) and len(path.pieces) == 1 and isinstance(
+        path.pieces[0], Line)
+    if not (one_line or isinstance(path, Line)):
+        return None
+    return np.asarray(path.derivatives(0.5 * (u_a + u_b))[1], dtype=float)

@@ -940,7 +940,6 @@ def _landing_backoff(model: SpanModel, traj: list[Segment], t_anchor: float, out
         except _Undefined:
             return False
 
-
     ts = np.linspace(t_anchor, out.t, 25)
     vals = []
     for tt in ts:
@@ -1213,13 +1212,16 @@ def _line_span(path: Path, limits: Limits, u_a: float, u_b: float, r1: np.ndarra
     from the same arcs as the greedy construction (which finds the same profile)."""
     model = SpanModel(path, limits, u_a, u_b)
     ratio = np.abs(r1)
-    moving = ratio > 0
-    k_j = int(np.argmin(np.where(moving, model.J / np.where(moving, ratio, 1.0), np.inf)))
-    j = float(model.J[k_j] / ratio[k_j])
-    k_a, a = k_j, np.inf
-    if model.A is not None:
-        k_a = int(np.argmin(np.where(moving, model.A / np.where(moving, ratio, 1.0), np.inf)))
-        a = float(model.A[k_a] / ratio[k_a])
+
+    def binding(bound: np.ndarray) -> tuple[int, float]:
+        """The axis whose bound allows the least of u's derivative, and that least."""
+        per_u = np.full(ratio.shape, np.inf)
+        np.divide(bound, ratio, out=per_u, where=ratio > 0)
+        k = int(np.argmin(per_u))
+        return k, float(per_u[k])
+
+    k_j, j = binding(model.J)
+    k_a, a = binding(model.A) if model.A is not None else (k_j, np.inf)
     v = np.inf if model.V is None else float(model.V / np.linalg.norm(r1))
     segs: list[Segment] = []
     st, t = State(u_a, 0.0, 0.0), 0.0
