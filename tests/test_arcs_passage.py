@@ -48,22 +48,38 @@ def _reference(t, a_s):
         target = y_star + (tt - TS) ** 2 * (mp.mpf(a_s) / 2 + (tt - TS) * mp.mpf(J) / 6)
         return mp.findroot(lambda u: _y(u) - target, mp.mpf(U0) - S0 * (TS - tt))
 
-    return [float(mp.diff(u_of, t, k)) for k in range(3)]
+    return [float(mp.diff(u_of, t, k)) for k in range(4)]
 
 
 @pytest.mark.parametrize("frac", [1e-2, 1e-3, 1e-4, 1e-5, 1e-6])
 def test_state_near_the_passage_keeps_its_digits(passage_arc, frac):
     arc, _, a_s = passage_arc
     t = TS * (1 - frac)
-    u_ref, s_ref, w_ref = _reference(t, a_s)
-    u, s, w, _ = arc.state(np.array([t]))
+    u_ref, s_ref, w_ref, z_ref = _reference(t, a_s)
+    u, s, w, z = arc.state(np.array([t]))
     # the arc's constants x0, v0, a0 are rounded: u is defined to ~eps |y| / |y'(u)|,
     # about 4e-15 at frac = 1e-2 (solved directly, the double root gives 2e-13 at 1e-4)
     assert u[0] == pytest.approx(u_ref, abs=1e-14)
-    assert s[0] == pytest.approx(s_ref, rel=1e-9)
-    # w = (a - y'' s^2) / y' divides a cancellation by y' ~ frac: 1e-6 relative at 1e-4
-    if frac >= 1e-4:
-        assert w[0] == pytest.approx(w_ref, rel=1e-5)
+    # s, w and z come from differentiating du sqrt(p(du)) = dt sqrt(q(dt)) (simple
+    # zeros), not from the quotients by y' ~ frac, which lose digits as 1/frac, 1/frac^2
+    # and 1/frac^3 (z was wrong in its first digit at frac = 1e-5, w at 1e-8)
+    assert s[0] == pytest.approx(s_ref, rel=1e-13)
+    assert w[0] == pytest.approx(w_ref, rel=1e-11)
+    if frac >= 1e-5:  # below, the 50-digit reference's own third derivative degrades
+        assert z[0] == pytest.approx(z_ref, rel=1e-8)
+
+
+def test_rates_at_the_passage_itself_are_its_limits(passage_arc):
+    # exactly at the passage the quotients are 0/0; the rates are the limits of the
+    # neighbouring values (z is smooth through the passage: same cubic, same piece)
+    arc, _, _ = passage_arc
+    t = TS * (1 - np.array([0.0, 1e-12, 1e-9, 1e-7]))
+    _, s, w, z = arc._state(t)
+    assert np.all(np.isfinite(s + w + z))
+    assert s[0] == pytest.approx(S0, rel=1e-14)
+    # w moves by z dt over these dt (<= 5e-9 s): to first order, and to 1e-12
+    np.testing.assert_allclose(w, w[0] + z[0] * (t - TS), rtol=1e-12)
+    np.testing.assert_allclose(z, z[-1], rtol=1e-6)
 
 
 def test_time_at_near_the_passage_inverts_state(passage_arc):

@@ -141,6 +141,36 @@ def test_unresolved_case_raises_loudly():
     assert info.value.u is not None
 
 
+def test_example2_v200_passes_both_turns():
+    # the paper's Example 2 as printed (V = 200 never binds, ERRATA item 7): the plan
+    # passes both sharp turns of y inside -Jy arcs (VSC1 passages at u = 0.150472 and
+    # 0.738417) and lands on the backward trajectory right after the second one
+    from feedplan.reference import structure_of
+
+    plan = fp.plan(fp.Polynomial([[0, 10], [0, 100, -400, 300]]), fp.Limits(vmax=200, jmax=1e4))
+    assert structure_of(plan.segments)[0] == ["+Jy", "-Jy", "+Jy", "-Jx", "-Jy", "+Jy"]
+    assert plan.total_time == pytest.approx(reference_time(plan), rel=1e-9)
+    assert fp.verify(plan).ok
+    assert plan.peak_ratios()["feed"] < 0.7  # shooting of the same structure: 0.693
+
+
+def test_arc_whose_backoff_lands_right_after_a_passage():
+    # a 267-degree arc, jerk limits only (a dead end of the large profile): after the
+    # passage of y at u = 0.3367 the plan backs off 0.67 ms later and its minimal-jerk
+    # run (+Jx, -Jy, -Jx across two CASS) lands tangentially on the backward trajectory
+    # at u = 0.8917. Independent: shooting of the structure, and the direct-collocation
+    # optimum (collocation_optimum, grids 200 and 400: 0.912725 +- 0.0013 s, structure
+    # -Jy, +Jy, +Jx, -Jy, -Jx, +Jy, +Jx with the same switches to 1e-3 in u)
+    from feedplan.reference import structure_of
+
+    path = fp.Arc([1.0, -2.0], 2.777089446450201, 0.0, -4.664874479880289)
+    plan = fp.plan(path, fp.Limits(jmax=(2504.9659882001492, 1000.0)))
+    assert structure_of(plan.segments)[0] == ["-Jy", "+Jy", "+Jx", "-Jy", "-Jx", "+Jy", "+Jx"]
+    assert plan.total_time == pytest.approx(reference_time(plan), rel=1e-9)
+    assert plan.total_time == pytest.approx(0.912725, abs=0.0013)
+    assert fp.verify(plan).ok
+
+
 def test_deterministic(example1):
     again = fp.plan(fp.Polynomial([[0, 10], [0, 0, 10]]), fp.Limits(jmax=1e4))
     assert [s.to_dict() for s in again.segments] == [s.to_dict() for s in example1.segments]

@@ -236,6 +236,23 @@ def test_stop_times_are_the_rest_times():
 
 
 # ---------------------------------------------------------------- what must hold
+def _inversion_cond(plan, smp):
+    """4 eps (|x0| + |v0 tau| + |a0| tau^2 / 2 + |j| tau^3 / 6 + |x_k(u)|) / |x_k'(u)| at
+    each sample on an axis-motion arc (0 elsewhere): the round-off of u from x_k."""
+    out = np.zeros(smp.u.size)
+    for g in plan.segments:
+        if not isinstance(g, AxisMotionArc) or g.duration <= 0:
+            continue
+        m = (smp.t >= g.t_start) & (smp.t <= g.t_end)
+        tau = smp.t[m] - g.t_start
+        terms = (abs(g.x0) + abs(g.v0) * tau + abs(g.a0) * tau**2 / 2 + abs(g.j) * tau**3 / 6
+                 + np.abs(plan.path.evaluate(smp.u[m], 0)[:, g.axis]))
+        with np.errstate(divide="ignore"):
+            c = 4 * np.spacing(1.0) * terms / np.abs(plan.path.evaluate(smp.u[m], 1)[:, g.axis])
+        out[m] = np.maximum(out[m], c)
+    return out
+
+
 @pytest.mark.parametrize("name", list(ALL_PLANS))
 def test_time_law_reproduces_k_times_period(name):
     plan = ALL_PLANS[name]()
@@ -253,8 +270,12 @@ def test_time_law_reproduces_k_times_period(name):
     err = np.abs(plan.t_at(smp.u) - expected)
     assert np.all(err <= tol), np.max(err - tol)
     assert np.mean(tol > 1e-12) < 0.02  # the ill-conditioned samples are the last few
-    # and the time law inverts back to the same u to a few ulps (two root solves)
-    np.testing.assert_allclose(plan.u_at(plan.t_at(smp.u)), smp.u, rtol=0, atol=4 * np.spacing(1.0))
+    # and the time law inverts back to the same u to a few ulps (two root solves), or
+    # to the conditioning of the control axis's inversion where that is worse: on a jerk
+    # arc u solves x_k(u) = x_k(t), whose round-off (eps times the magnitudes of the
+    # cubic's terms) is worth that divided by |x_k'| in u (large near a sharp turn)
+    np.testing.assert_array_less(np.abs(plan.u_at(plan.t_at(smp.u)) - smp.u),
+                                 np.maximum(4 * np.spacing(1.0), _inversion_cond(plan, smp)))
     np.testing.assert_array_equal(smp.t[:-1], k[:-1] * T)
     assert np.all(np.diff(smp.u) >= 0)
 

@@ -266,7 +266,69 @@ class AxisMotionArc(Segment):
             s = v / x1
             w = (a - x2 * s * s) / x1
             z = (self.j - x3 * s**3 - 3 * x2 * s * w) / x1
+        if self._passages():
+            self._rates_near_passage(u, tau, s, w, z)
         return u, s, w, z
+
+    def _gl(self, order: int, weight: np.ndarray, u_e: float, du: np.ndarray) -> np.ndarray:
+        """int_0^1 weight(sigma) x_k^(order)(u_e + sigma du) d sigma (Gauss-Legendre)."""
+        lo, hi = min(self.u_start, self.u_end), max(self.u_start, self.u_end)
+        nodes = np.clip((u_e + np.outer(du, _GL_NODES)).ravel(), lo, hi)
+        vals = self.path._evaluate(nodes, order, "right")[:, self.axis]
+        return vals.reshape(du.size, _GL_NODES.size) @ (_GL_WEIGHTS * weight)
+
+    def _rates_near_passage(self, u: np.ndarray, tau: np.ndarray, s: np.ndarray,
+                            w: np.ndarray, z: np.ndarray) -> None:
+        """s, w and z near a passage end without the quotients by x_k' (in place).
+
+        With du = u - u_e and dt = tau - tau_e the motion is x(u) - x_e = x_k(tau) - x_e,
+        that is du^2 p(du) = dt^2 q(dt) with p(du) = int_0^1 (1 - sigma) x_k''(u_e +
+        sigma du) d sigma and q(dt) = a_e / 2 + j dt / 6. Taking square roots, phi(du) =
+        du sqrt(p) equals h(dt) = dt sqrt(q), both with simple zeros, and the time
+        derivatives of u follow from differentiating phi(u(t)) = h(t) three times
+        (the derivatives of p are integrals of x_k''' by parts: the path has no fourth
+        derivative). s and w keep their digits up to the passage and z loses them as
+        1/du, where the quotients lose them as 1/du, 1/du^2 and 1/du^3. Used for |du|
+        up to 5 % of the arc."""
+        span = abs(self.u_end - self.u_start)
+        sig = _GL_NODES
+        for u_e, tau_e, v_e, a_e, u_other in self._passages():
+            near = np.abs(u - u_e) <= 0.05 * span
+            if not near.any() or abs(v_e) > 1e-9 * abs(a_e) * self.duration:
+                # a trial arc of a passage search that reaches x_k' = 0 with an axis
+                # velocity not negligible is no passage: its u-dot grows without bound
+                # there, and the quotients say so
+                continue
+            du, dt = u[near] - u_e, tau[near] - tau_e
+            sg = 1.0 if a_e > 0 else -1.0  # p and q share the sign of a_e = x_k'' s_e^2
+            p = sg * self._gl(2, 1 - sig, u_e, du)
+            q = sg * (a_e / 2 + self.j * dt / 6)
+            ok = (p > 0) & (q > 0)  # elsewhere not the double-root shape: the quotients
+            idx = np.flatnonzero(near)[ok]
+            if not idx.size:
+                continue
+            du, dt, p, q = du[ok], dt[ok], p[ok], q[ok]
+            p1 = sg * self._gl(3, sig * (1 - sig), u_e, du)
+            # p'' and p''' cancel as 1/du and 1/du^2: taken no closer than 1e-7 of the arc
+            floor = 1e-7 * span
+            dc = np.where(np.abs(du) < floor, np.copysign(floor, u_other - u_e), du)
+            x3c = self.path._evaluate(u_e + dc, 3, "right")[:, self.axis]
+            p2 = -sg * self._gl(3, 2 * sig - 3 * sig**2, u_e, dc) / dc
+            p3 = sg * (x3c + self._gl(3, 6 * sig - 12 * sig**2, u_e, dc)) / dc**2
+            q1 = sg * self.j / 6
+            rho = np.sqrt(p)
+            r1 = p1 / (2 * rho)
+            r2 = p2 / (2 * rho) - p1**2 / (4 * rho**3)
+            r3 = p3 / (2 * rho) - 3 * p1 * p2 / (4 * rho**3) + 3 * p1**3 / (8 * rho**5)
+            phi1, phi2, phi3 = rho + du * r1, 2 * r1 + du * r2, 3 * r2 + du * r3
+            rq = np.sqrt(q)
+            g1, g2, g3 = q1 / (2 * rq), -q1**2 / (4 * rq**3), 3 * q1**3 / (8 * rq**5)
+            h1, h2, h3 = rq + dt * g1, 2 * g1 + dt * g2, 3 * g2 + dt * g3
+            sn = h1 / phi1
+            wn = (h2 - phi2 * sn**2) / phi1
+            s[idx] = sn
+            w[idx] = wn
+            z[idx] = (h3 - 3 * phi2 * sn * wn - phi3 * sn**3) / phi1
 
     def _time(self, u: np.ndarray) -> np.ndarray:
         x = self.path.evaluate(u, 0)[:, self.axis]

@@ -390,8 +390,13 @@ def scan(model: SpanModel, arc: Segment, tau_max: float, why: str, c: Control, m
         col, a = cand[1], cand[2]
         b = tau[cand[0]] if cand[0] >= 0 else cand[3]
         fa = f(a, col)
-        root = a if fa <= 0 else optimize.brentq(lambda t, col=col: f(t, col), a, b,
-                                                 xtol=1e-15 * max(1.0, b), rtol=1e-15)
+        if fa <= 0:
+            root = a
+        elif not f(b, col) <= 0:  # the grid's sign change is not reproduced (overflow)
+            root = b
+        else:
+            root = optimize.brentq(lambda t, col=col: f(t, col), a, b,
+                                   xtol=1e-15 * max(1.0, b), rtol=1e-15)
         if best is None or root < best[0]:
             best = (root, col)
     root, col = best
@@ -542,6 +547,12 @@ def run(model: SpanModel, st: State, t0: float, mode: int, barrier: LandingSet |
             piece = cut(arc, 0.0, ev.tau)
             arcs.append(piece)
             st, t = piece.end, piece.t_end
+            if not (np.isfinite(st.s) and np.isfinite(st.w)) or st.s > 1e6 * model.s_scale:
+                # an arc that reaches x_k' = 0 with a non-zero axis velocity ends at
+                # infinite u-dot: a jerk bound is crossed there (no continuation)
+                axis = arc.axis if isinstance(arc, AxisMotionArc) else 0
+                return arcs[:-1], Outcome("violation", piece.start, piece.t_start,
+                                          f"VLS1 ({axis_name(axis)} jerk)")
         if ev.kind == "end":
             return arcs, Outcome("end", st, t, value=low)
         if ev.kind == "tracked":
@@ -1005,8 +1016,16 @@ def _accept_touch(model, traj, barrier, labels, t_star, arcs, o):
     # complete minimal-jerk run from P must not cross any limit before reaching Q
     # the run with the true control logic (holds of the tracked bounds included) must
     # reach the same touch without crossing another limit first
-    _, full = run(model, P, t_star, -1, barrier, labels, relax_control=False)
     t_q, t_p = arcs[-1].t_end, t_star
+    if labels == ("backward trajectory",):
+        # a landing: the branches bound nothing (the run may pass above one that ends
+        # or starts on its way), only the limits themselves must hold up to Q
+        _, full = run(model, P, t_star, -1, None, follow=True)
+        if full.kind == "violation" and full.t < t_q - 1e-9 * (t_q - t_p):
+            raise _Undefined(full.reason)
+        full = Outcome("tracked", arcs[-1].end, t_q, value=o.value)
+    else:
+        _, full = run(model, P, t_star, -1, barrier, labels, relax_control=False)
     if full.kind == "violation":
         raise _Undefined(full.reason)  # another limit binds first: track it as well
     if full.kind == "tracked" and (abs(full.value) > TOUCH_TOL
@@ -1270,7 +1289,7 @@ def _plan_span(path: Path, limits: Limits, u_a: float, u_b: float, thorough: boo
     # cannot come to rest at u_b); the later ones are landing targets
     barrier = LandingSet(every.branches[:1])
     forward, how = greedy_pass(model, barrier, thorough=thorough,
-                               landing=every if len(every.branches) > 1 else None)
+                               landing=every if thorough or len(every.branches) > 1 else None)
     if how != "landed":
         raise InfeasibleError("FP_CJ: the forward trajectory never met the backward one",
                               step="connection", u=u_b)
@@ -1308,10 +1327,20 @@ def _final_check(model: SpanModel, segs: list[Segment]) -> None:
         if g.duration <= 0:
             continue
         # interior points only: the boundary states were checked above, and a segment
-        # that starts on a VSC1 passage is 0/0 exactly there
+        # that starts or ends on a VSC1 passage is 0/0 exactly there (its u-ddot and
+        # u-dddot are quotients by x_k' and lose digits as 1/tau^2 and 1/tau^3 towards
+        # it: such ends keep the distance the event scan keeps, 1e-4 of the time scale)
         frac = abs(g.u_end - g.u_start) / max(model.u_b - model.u_a, 1e-300)
         n = int(np.clip(4000 * frac, 33, 4001))
-        tau = g.t_start + g.duration * np.linspace(1e-4, 1 - 1e-4, n)
+        lo, hi = 1e-4, 1 - 1e-4
+        if isinstance(g, AxisMotionArc) and g._passages():
+            gap = 1e-4 * model.t_scale / g.duration
+            ends = {tau_e for _, tau_e, _, _, _ in g._passages()}
+            lo = max(lo, gap) if 0.0 in ends else lo
+            hi = min(hi, 1 - gap) if g.duration in ends else hi
+            if lo >= hi:
+                continue  # within the passage's window: its neighbours bound it
+        tau = g.t_start + g.duration * np.linspace(lo, hi, n)
         u, sdot, w, z = g.state(tau)
         with np.errstate(invalid="ignore", divide="ignore"):
             j, acc, feed, _, _ = model.kinematics(u, sdot, w, z)

@@ -175,8 +175,11 @@ def _passages(plan: Any, labels: list[str], durs: np.ndarray,
         if lab[1:2] != "J" or hi - lo <= 1e-9:
             continue
         k = AXIS_NAMES.index(lab[2]) if not lab[2:].startswith("q") else int(lab[3:])
-        g = np.linspace(lo, hi, 257)[1:-1]
+        # the ends count too (a passage may sit just inside one); an end on x_k' = 0
+        # itself (to round-off) is no crossing inside the group
+        g = np.linspace(lo, hi, 257)
         v = plan.path.evaluate(g, 1)[:, k]
+        v = np.where(np.abs(v) <= 1e-12 * np.max(np.abs(v)), 0.0, v)
         for j in np.flatnonzero(np.sign(v[:-1]) * np.sign(v[1:]) < 0):
             ur = float(g[j] - v[j] * (g[j + 1] - g[j]) / (v[j + 1] - v[j]))
             t_in = float(plan.t_at(ur)) - float(plan.t_at(lo))

@@ -467,7 +467,7 @@ def shoot(
     T0 = float(guess.sum())
     for i, d in enumerate(guess):
         if i in pseg:
-            t_in = min(max(pseg[i].t, 0.05 * d), 0.95 * d)
+            t_in = min(max(pseg[i].t, 1e-4 * d), (1 - 1e-4) * d)
             x0 += [t_in, d - t_in]
             xs += [T0 / len(guess)] * 2
         else:
