@@ -1183,11 +1183,25 @@ def _greedy_pass(model: SpanModel, barrier: LandingSet | None,
         if not q_arcs:
             raise InfeasibleError(f"FP_CJ: back-off made no progress at u = {P.u:.6g}",
                                   step="back-off", u=P.u)
-        if label == "backward trajectory":
+        end = traj[-1].end
+        if label == "backward trajectory" and _on_barrier(model, barrier, end):
             return traj, "landed"
-        st, t = traj[-1].end, traj[-1].t_end
+        if (abs(end.u - st.u) <= 1e-12 * (model.u_b - model.u_a)
+                and abs(traj[-1].t_end - t) <= 1e-12 * max(1.0, t)):
+            raise InfeasibleError(f"FP_CJ: back-off made no progress at u = {end.u:.6g} (its "
+                                  f"touch is the point just left)", step="back-off", u=end.u)
+        st, t = end, traj[-1].t_end
         last_q = st.u
     raise InfeasibleError(f"FP_CJ: more than {MAX_BACKOFFS} back-offs", step="forward pass")
+
+
+def _on_barrier(model: SpanModel, barrier: LandingSet | None, st: State) -> bool:
+    """Whether ``st`` lies on a run of the backward pass (a landing), to TOUCH_TOL; the
+    closest limit of a back-off run may be the barrier while its touch is a VSC1."""
+    if barrier is None or barrier.branch_at(st.u, st.s) is None:
+        return False
+    gap = (float(barrier.s_at(np.array([st.u]))[0]) - st.s) / model.s_scale
+    return abs(gap) <= TOUCH_TOL
 
 
 def _land(traj: list[Segment], backward: list[Segment]) -> list[Segment]:
@@ -1295,6 +1309,9 @@ def _plan_span(path: Path, limits: Limits, u_a: float, u_b: float, thorough: boo
                               step="connection", u=u_b)
     q = forward[-1].end
     branch = every.branch_at(q.u, q.s)
+    if branch is None:
+        raise InfeasibleError(f"FP_CJ: the connection at u = {q.u:.6g} is on no backward "
+                              f"trajectory", step="connection", u=q.u)
     segs = _merge(_land(forward, branch.arcs))
     _final_check(model, segs)
     diagnostics = {"forward": forward, "backward": branch.arcs}
