@@ -141,6 +141,23 @@ def test_unresolved_case_raises_loudly():
     assert info.value.u is not None
 
 
+TURN_CASES = {
+    # a VSC1 passage of y at the top (u = 0.5), jerk only; and a 3-axis helix with a weak z
+    "half circle R 10": (fp.Arc([0, 0], 10, 0, np.pi), fp.Limits(jmax=1e4)),
+    "helix, weak z": (fp.Helix([0, 0, 0], 10, 2, 1.0), fp.Limits(jmax=[1e4, 1e4, 2e3])),
+}
+
+
+@pytest.mark.parametrize("name", list(TURN_CASES))
+def test_turn_cases_against_shooting(name):
+    # a minimal-jerk run that turns exactly at x_k' = 0 is a passage, not a rest: the
+    # back-off search must not take it as a viable stall (it once did, and then looped)
+    path, limits = TURN_CASES[name]
+    plan = fp.plan(path, limits)
+    assert plan.total_time == pytest.approx(reference_time(plan), rel=1e-9)
+    assert fp.verify(plan).ok
+
+
 def test_example2_v200_passes_both_turns():
     # the paper's Example 2 as printed (V = 200 never binds, ERRATA item 7): the plan
     # passes both sharp turns of y inside -Jy arcs (VSC1 passages at u = 0.150472 and

@@ -292,12 +292,17 @@ class AxisMotionArc(Segment):
         up to 5 % of the arc."""
         span = abs(self.u_end - self.u_start)
         sig = _GL_NODES
+        xs = self.path.evaluate(np.array([self.u_start, self.u_end]), 0)[:, self.axis]
+        slope = abs(xs[1] - xs[0]) / span
         for u_e, tau_e, v_e, a_e, u_other in self._passages():
             near = np.abs(u - u_e) <= 0.05 * span
-            if not near.any() or abs(v_e) > 1e-9 * abs(a_e) * self.duration:
-                # a trial arc of a passage search that reaches x_k' = 0 with an axis
-                # velocity not negligible is no passage: its u-dot grows without bound
-                # there, and the quotients say so
+            v_scale = a_e * a_e / abs(self.j) if self.j != 0 else abs(v_e) / 1e-300
+            x1e = float(self.path.evaluate(u_e, 1, "left" if tau_e > 0 else "right")[self.axis])
+            if (not near.any() or abs(v_e) > 1e-12 * v_scale
+                    or abs(x1e) > 1e-10 * slope):
+                # only a passage itself: a trial arc of a passage search may reach x_k' = 0
+                # with an axis velocity (its u-dot grows without bound there) or turn just
+                # short of it (a stall, u-dot = 0), and the quotients say so
                 continue
             du, dt = u[near] - u_e, tau[near] - tau_e
             sg = 1.0 if a_e > 0 else -1.0  # p and q share the sign of a_e = x_k'' s_e^2

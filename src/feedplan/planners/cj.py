@@ -558,6 +558,10 @@ def run(model: SpanModel, st: State, t0: float, mode: int, barrier: LandingSet |
         if ev.kind == "tracked":
             return arcs, Outcome("tracked", st, t, value=ev.value)
         if ev.kind == "stall":
+            if st.s > 1e-6 * model.s_scale and isinstance(arc, AxisMotionArc):
+                # the axis turned exactly where x_k' = 0: a VSC1 passage, not a rest;
+                # only the passage search continues through it (as a jerk crossing here)
+                return arcs, Outcome("violation", st, t, f"VLS1 ({axis_name(arc.axis)} jerk)")
             return arcs, Outcome("stall", st, t, value=low)
         if ev.kind in ("violation", "barrier", "crit"):
             return arcs, Outcome("violation", st, t, ev.reason or ev.kind)
@@ -1109,6 +1113,7 @@ def _greedy_pass(model: SpanModel, barrier: LandingSet | None,
     first_c: Control | None = None
     for _ in range(MAX_BACKOFFS):
         arcs, out = run(model, st, t, +1, barrier, first=first_c)
+        free = first_c is None  # the run took the greedy control itself (not a passage's)
         first_c = None
         traj += arcs
         if branches is not None and arcs:
@@ -1130,9 +1135,11 @@ def _greedy_pass(model: SpanModel, barrier: LandingSet | None,
         touch = _touch_backoff(model, traj, out, barrier, t, thorough)
         if touch is not None and touch[1][-1].end.u <= last_q + 1e-12 * (model.u_b - model.u_a):
             touch = None  # no progress: the touch point is the one just left
-        if landing is not None:
+        if landing is not None and (touch is None or len(landing.branches) > 1):
             # step 5 onto a later branch of the backward pass: the latest P whose
-            # minimal-jerk run lands on one of them (they bound nothing themselves)
+            # minimal-jerk run lands on one of them (they bound nothing themselves);
+            # onto the single first run only where no touch was found (its landings
+            # are mostly found as touches of the barrier)
             land = _landing_backoff(model, traj, t, out, landing)
             if land is not None and land[2] == "backward trajectory" and (
                     touch is None or _end_time(land[0]) > _end_time(touch[0])):
@@ -1184,10 +1191,12 @@ def _greedy_pass(model: SpanModel, barrier: LandingSet | None,
             raise InfeasibleError(f"FP_CJ: back-off made no progress at u = {P.u:.6g}",
                                   step="back-off", u=P.u)
         end = traj[-1].end
-        if label == "backward trajectory" and _on_barrier(model, barrier, end):
+        if label == "backward trajectory" and _on_barrier(barrier, end):
             return traj, "landed"
-        if (abs(end.u - st.u) <= 1e-12 * (model.u_b - model.u_a)
+        if (free and abs(end.u - st.u) <= 1e-12 * (model.u_b - model.u_a)
                 and abs(traj[-1].t_end - t) <= 1e-12 * max(1.0, t)):
+            # back at the state just left, whose run already took the greedy control (a
+            # passage's continuation gets one more run from it, with that control)
             raise InfeasibleError(f"FP_CJ: back-off made no progress at u = {end.u:.6g} (its "
                                   f"touch is the point just left)", step="back-off", u=end.u)
         st, t = end, traj[-1].t_end
@@ -1195,13 +1204,11 @@ def _greedy_pass(model: SpanModel, barrier: LandingSet | None,
     raise InfeasibleError(f"FP_CJ: more than {MAX_BACKOFFS} back-offs", step="forward pass")
 
 
-def _on_barrier(model: SpanModel, barrier: LandingSet | None, st: State) -> bool:
-    """Whether ``st`` lies on a run of the backward pass (a landing), to TOUCH_TOL; the
-    closest limit of a back-off run may be the barrier while its touch is a VSC1."""
-    if barrier is None or barrier.branch_at(st.u, st.s) is None:
-        return False
-    gap = (float(barrier.s_at(np.array([st.u]))[0]) - st.s) / model.s_scale
-    return abs(gap) <= TOUCH_TOL
+def _on_barrier(barrier: LandingSet | None, st: State) -> bool:
+    """Whether a run of the backward pass covers ``st.u`` (then the touch of a back-off
+    whose closest limit is the barrier is the landing: on a symmetric path both passes
+    reach the same VSC1 passage); the touch may also be a VSC1 passage off every run."""
+    return barrier is not None and barrier.branch_at(st.u, st.s) is not None
 
 
 def _land(traj: list[Segment], backward: list[Segment]) -> list[Segment]:

@@ -182,6 +182,8 @@ def _passages(plan: Any, labels: list[str], durs: np.ndarray,
         v = np.where(np.abs(v) <= 1e-12 * np.max(np.abs(v)), 0.0, v)
         for j in np.flatnonzero(np.sign(v[:-1]) * np.sign(v[1:]) < 0):
             ur = float(g[j] - v[j] * (g[j + 1] - g[j]) / (v[j + 1] - v[j]))
+            if not lo + 1e-6 * (hi - lo) < ur < hi - 1e-6 * (hi - lo):
+                continue  # the group starts or ends on the passage: not inside it
             t_in = float(plan.t_at(ur)) - float(plan.t_at(lo))
             out.append(Passage(i, ur, float(plan.u_dot(ur)), min(max(t_in, 0.0), durs[i])))
             break  # at most one passage per merged group
