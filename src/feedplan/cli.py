@@ -29,6 +29,7 @@ from typing import Any, NoReturn, TypeVar
 
 import numpy as np
 
+from .demo import CASE_TIME_LIMIT, DEMO_BUDGET, EXPERIMENT_TIME_LIMIT
 from .errors import FeedplanError, InfeasibleError, InvalidInputError
 from .limits import Limits, axis_name
 
@@ -233,10 +234,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--cases", metavar="KEYS", default=None,
                    help="comma list of cases to run: example1, example2-v200, example2-v100, "
                         "five-copies (default all)")
-    p.add_argument("--time-limit", type=_positive("time-limit", "s"), default=20.0,
-                   metavar="S", help="wall-clock budget of each planner run [s] (default 20, "
-                                     "60 for the five-copy experiment; all runs together "
-                                     "get at most 90)")
+    p.add_argument("--time-limit", type=_positive("time-limit", "s"), default=CASE_TIME_LIMIT,
+                   metavar="S", help=f"wall-clock budget of each planner run [s] (default "
+                                     f"{CASE_TIME_LIMIT:g}, {EXPERIMENT_TIME_LIMIT:g} for the "
+                                     f"five-copy experiment; all runs together get at most "
+                                     f"{DEMO_BUDGET:g})")
     p.set_defaults(func=cmd_demo)
     return parser
 

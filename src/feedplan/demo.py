@@ -38,9 +38,10 @@ METHOD_NAMES = {"ca": "FP_CA", "cj": "FP_CJ"}
 #: Sampling period of the experiment [s] (paper section 4.2).
 EXPERIMENT_PERIOD = 1e-3
 
-#: Default wall-clock budget of one planner run in the demo [s]: five runs and the
+#: Default wall-clock budget of one planner run in the demo [s] (FP_CJ on Example 2,
+#: V = 200, takes about 25 s in its thorough depth): the runs and the
 #: figures must stay well inside the two minutes ``make demo`` is allowed.
-CASE_TIME_LIMIT = 20.0
+CASE_TIME_LIMIT = 40.0
 
 #: The five-copy experiment plans five spans, so it gets a longer budget [s].
 EXPERIMENT_TIME_LIMIT = 60.0
