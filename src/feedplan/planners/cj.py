@@ -1351,20 +1351,10 @@ def _final_check(model: SpanModel, segs: list[Segment]) -> None:
         if g.duration <= 0:
             continue
         # interior points only: the boundary states were checked above, and a segment
-        # that starts or ends on a VSC1 passage is 0/0 exactly there (its u-ddot and
-        # u-dddot are quotients by x_k' and lose digits as 1/tau^2 and 1/tau^3 towards
-        # it: such ends keep the distance the event scan keeps, 1e-4 of the time scale)
+        # that starts on a VSC1 passage is 0/0 exactly there
         frac = abs(g.u_end - g.u_start) / max(model.u_b - model.u_a, 1e-300)
         n = int(np.clip(4000 * frac, 33, 4001))
-        lo, hi = 1e-4, 1 - 1e-4
-        if isinstance(g, AxisMotionArc) and g._passages():
-            gap = 1e-4 * model.t_scale / g.duration
-            ends = {tau_e for _, tau_e, _, _, _ in g._passages()}
-            lo = max(lo, gap) if 0.0 in ends else lo
-            hi = min(hi, 1 - gap) if g.duration in ends else hi
-            if lo >= hi:
-                continue  # within the passage's window: its neighbours bound it
-        tau = g.t_start + g.duration * np.linspace(lo, hi, n)
+        tau = g.t_start + g.duration * np.linspace(1e-4, 1 - 1e-4, n)
         u, sdot, w, z = g.state(tau)
         with np.errstate(invalid="ignore", divide="ignore"):
             j, acc, feed, _, _ = model.kinematics(u, sdot, w, z)
