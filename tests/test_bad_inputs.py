@@ -34,7 +34,10 @@ from feedplan import (
 
 EX1 = Polynomial([[0.0, 10.0], [0.0, 0.0, 10.0]])
 LIM = Limits(vmax=80.0, amax=800.0, jmax=1e4)
-BUDGET_S = 20
+#: a hang guard, not a speed assertion (planning time is measured in benchmarks/): the
+#: near-cusp FP_CJ case runs both depths to its InfeasibleError in about 18 s of CPU on
+#: these 2-core machines (as at e7e91b6), too close to the former 20 s in a fresh clone
+BUDGET_S = 40
 
 
 def _ca_plan():
