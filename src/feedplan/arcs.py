@@ -194,10 +194,7 @@ class AxisMotionArc(Segment):
 
     def _x_minus(self, u_e: float, du: np.ndarray) -> np.ndarray:
         """x_k(u_e + du) - x_k(u_e) without cancellation: Gauss-Legendre on x_k'."""
-        nodes = u_e + np.outer(du, _GL_NODES).ravel()
-        lo, hi = min(self.u_start, self.u_end), max(self.u_start, self.u_end)
-        x1 = self.path._evaluate(np.clip(nodes, lo, hi), 1, "right")[:, self.axis]
-        return du * (x1.reshape(du.size, _GL_NODES.size) @ _GL_WEIGHTS)
+        return du * self._gl(1, np.ones_like(_GL_NODES), u_e, du)
 
     def _tau_minus(self, v_e: float, a_e: float, dtau: np.ndarray) -> np.ndarray:
         """x_k(tau_e + dtau) - x_k(tau_e), re-expanded about tau_e (exact cubic), from the
@@ -292,14 +289,17 @@ class AxisMotionArc(Segment):
         up to 5 % of the arc."""
         span = abs(self.u_end - self.u_start)
         sig = _GL_NODES
-        xs = self.path.evaluate(np.array([self.u_start, self.u_end]), 0)[:, self.axis]
-        slope = abs(xs[1] - xs[0]) / span
+        slope = None
         for u_e, tau_e, v_e, a_e, u_other in self._passages():
             near = np.abs(u - u_e) <= 0.05 * span
+            if not near.any():
+                continue
+            if slope is None:
+                xs = self.path.evaluate(np.array([self.u_start, self.u_end]), 0)[:, self.axis]
+                slope = abs(xs[1] - xs[0]) / span
             v_scale = a_e * a_e / abs(self.j) if self.j != 0 else abs(v_e) / 1e-300
             x1e = float(self.path.evaluate(u_e, 1, "left" if tau_e > 0 else "right")[self.axis])
-            if (not near.any() or abs(v_e) > 1e-12 * v_scale
-                    or abs(x1e) > 1e-10 * slope):
+            if abs(v_e) > 1e-12 * v_scale or abs(x1e) > 1e-10 * slope:
                 # only a passage itself: a trial arc of a passage search may reach x_k' = 0
                 # with an axis velocity (its u-dot grows without bound there) or turn just
                 # short of it (a stall, u-dot = 0), and the quotients say so
