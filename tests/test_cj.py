@@ -133,12 +133,64 @@ def test_needs_jerk_limit():
 
 
 def test_unresolved_case_raises_loudly():
-    # Example 2's steep start: the greedy back-off lands in a dead end; the planner
-    # must say so (InfeasibleError naming the step and u), never return a bad plan
-    path = fp.Polynomial([[0, 10], [0, 100, -400, 300]])
+    # a C2 B-spline whose knot sits on a sharp turn of y (jerk bounds only): the exact
+    # approach to the knot follows a slow manifold of +Jy arcs that has no switching
+    # point of the greedy kinds, and the back-off lands in a dead end; the planner must
+    # say so (InfeasibleError naming the step and u), never return a bad plan
+    path = fp.BSpline([[0, 0], [10, 10], [20, -5], [30, 10], [40, 0]], 3)
     with pytest.raises(fp.InfeasibleError, match="cannot resolve") as info:
-        fp.plan(path, fp.Limits(vmax=100, jmax=1e4))
+        fp.plan(path, fp.Limits(jmax=1e4))
     assert info.value.u is not None
+
+
+def _collocation_check(plan):
+    """The plan against the structure-agnostic direct-collocation optimum of its problem
+    (CasADi + IPOPT, grids 100/200/400, Richardson-extrapolated): within the
+    extrapolation's error band and 1e-3, and not slower than any grid's optimum (the
+    piecewise-constant-jerk transcription is a restriction of the problem, so every
+    grid's time is at least the optimum's; a plan that passes verify and beats them
+    all is within the band of the optimum)."""
+    pytest.importorskip("casadi")
+    from feedplan.reference import collocation_optimum
+
+    opt = collocation_optimum(plan.path, plan.limits)
+    assert plan.total_time == pytest.approx(opt.total_time, rel=1e-3)
+    assert abs(plan.total_time - opt.total_time) <= 1.5 * opt.error_estimate, opt
+    assert all(t > plan.total_time for t in opt.times), opt
+
+
+def test_example2_v100_is_bang_bang_singular():
+    # Example 2 with V = 100: the feed bound binds on two intervals. After the first
+    # speed arc the plan leaves VLS3 with the minimal jerk (+Jy), switches to -Jx at a
+    # CASS right before the turn of y (u = 0.7384, passed under x's jerk bound) and to
+    # -Jy after it, and touches VLS3 again tangentially: the back-off point lies 1e-8 s
+    # before the separatrix of the minimal-jerk runs (those from later points cross x's
+    # jerk bound, from earlier ones y's). Reference: the collocation optimum
+    # (1.030003 +- 3.5e-4 s on grids 200/400/800, structure +Jy, -Jy, +Jy, V, +Jy, -Jx,
+    # -Jy, V, -Jy, +Jy with the -Jx pieces too short for its grid). Shooting of the
+    # structure does not converge: its residual is exponentially sensitive there.
+    from feedplan.reference import structure_of
+
+    plan = fp.plan(fp.Polynomial([[0, 10], [0, 100, -400, 300]]), fp.Limits(vmax=100, jmax=1e4))
+    labels = structure_of(plan.segments)[0]
+    assert labels == ["+Jy", "-Jy", "-Jx", "+Jy", "V", "+Jy", "-Jx", "-Jy", "V", "-Jy", "+Jy"]
+    second_turn = next(s for s in plan.segments if s.control == "-Jx" and s.u_start > 0.5)
+    assert second_turn.u_start < 0.738417 < second_turn.u_end  # y' = 0 at u = 0.738417
+    assert plan.peak_ratios()["feed"] == pytest.approx(1.0, abs=1e-9)
+    assert fp.verify(plan).ok
+    _collocation_check(plan)
+
+
+def test_half_circle_with_an_acceleration_bound_at_its_turn():
+    # half circle R = 20 with V, A and J (A_y < A_x): at the top y' = 0 and the plan
+    # leaves the -Ay arc with jerk arcs of x across the turn (u = 0.4995 .. 0.5001);
+    # shooting of this structure is underdetermined (the switches at the top are free),
+    # so the reference is the collocation optimum
+    plan = fp.plan(fp.Arc([0, 0], 20, 0, np.pi), fp.Limits(vmax=150, amax=[800, 500], jmax=2e4))
+    labels = [s.control for s in plan.segments]
+    assert "+Ay" in labels and "-Ay" in labels
+    assert fp.verify(plan).ok
+    _collocation_check(plan)
 
 
 TURN_CASES = {

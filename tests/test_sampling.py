@@ -236,9 +236,19 @@ def test_stop_times_are_the_rest_times():
 
 
 # ---------------------------------------------------------------- what must hold
+def _magnitude(path, u, k):
+    """The size of the terms of x_k(u) as evaluated: sum |c_i| u^i for a polynomial
+    (Horner's round-off is eps times that, not eps |x_k(u)|: Example 2's y has terms
+    300, -400, 100 that cancel at u = 1), |x_k(u)| otherwise."""
+    if isinstance(path, Polynomial):
+        return Polynomial(np.abs(path.coefficients)).evaluate(np.abs(u), 0)[:, k]
+    return np.abs(path.evaluate(u, 0)[:, k])
+
+
 def _inversion_cond(plan, smp):
     """4 eps (|x0| + |v0 tau| + |a0| tau^2 / 2 + |j| tau^3 / 6 + |x_k(u)|) / |x_k'(u)| at
-    each sample on an axis-motion arc (0 elsewhere): the round-off of u from x_k."""
+    each sample on an axis-motion arc (0 elsewhere): the round-off of u from x_k, with
+    |x_k(u)| the size of its evaluated terms (:func:`_magnitude`)."""
     out = np.zeros(smp.u.size)
     for g in plan.segments:
         if not isinstance(g, AxisMotionArc) or g.duration <= 0:
@@ -246,7 +256,7 @@ def _inversion_cond(plan, smp):
         m = (smp.t >= g.t_start) & (smp.t <= g.t_end)
         tau = smp.t[m] - g.t_start
         terms = (abs(g.x0) + abs(g.v0) * tau + abs(g.a0) * tau**2 / 2 + abs(g.j) * tau**3 / 6
-                 + np.abs(plan.path.evaluate(smp.u[m], 0)[:, g.axis]))
+                 + _magnitude(plan.path, smp.u[m], g.axis))
         with np.errstate(divide="ignore"):
             c = 4 * np.spacing(1.0) * terms / np.abs(plan.path.evaluate(smp.u[m], 1)[:, g.axis])
         out[m] = np.maximum(out[m], c)
@@ -262,10 +272,11 @@ def test_time_law_reproduces_k_times_period(name):
     expected = np.where(k < smp.t.size - 1, k * T, plan.total_time)
     # 1e-12 s, except where the plan is so close to rest that one ulp of u is worth
     # more time than that (dt = ulp(u) / u-dot): there t(u) is ill-conditioned in
-    # floating point, not inexact, and the bound is two ulps of u in time
+    # floating point, not inexact, and the bound is two ulps of u in time, plus the
+    # round-off of u from the control axis's x_k (see _inversion_cond) in time
     s = plan.state_at_time(smp.t)[1]
     with np.errstate(divide="ignore"):
-        cond = 2 * np.spacing(smp.u) / s
+        cond = (2 * np.spacing(smp.u) + _inversion_cond(plan, smp)) / s
     tol = np.maximum(1e-12, np.where(np.isfinite(cond), cond, np.inf))
     err = np.abs(plan.t_at(smp.u) - expected)
     assert np.all(err <= tol), np.max(err - tol)

@@ -62,6 +62,8 @@ CROSS_TOL = 1e-11
 TOUCH_TOL = 1e-6
 #: a local minimum of a tracked margin above this is not a candidate touch
 TRACK_SKIP = 0.05
+#: normalized margin at the start of a run below which the run starts on that limit
+DEPART_TOL = 1e-9
 #: maximum number of events in one run and back-offs in one pass
 MAX_EVENTS = 400
 MAX_BACKOFFS = 200
@@ -305,7 +307,7 @@ class Event:
 
 def scan(model: SpanModel, arc: Segment, tau_max: float, why: str, c: Control, mode: int,
          barrier: LandingSet | None, track: tuple[str, ...] | None = None,
-         follow: bool = False) -> Event:
+         follow: bool = False, departing: bool = False) -> Event:
     """First event on ``arc`` in (0, tau_max]; sign change on a grid, then brentq.
 
     With ``track`` (a violation-margin label) that margin is *not* an event: the
@@ -384,7 +386,8 @@ def scan(model: SpanModel, arc: Segment, tau_max: float, why: str, c: Control, m
     if not cands:
         if follow:
             return Event(why, tau_max, value=low)
-        return _tracked(m_tr, tau, len(tau) - 1, f_tr) or Event(why, tau_max, value=low)
+        return (_tracked(m_tr, tau, len(tau) - 1, f_tr, departing)
+                or Event(why, tau_max, value=low))
     best: tuple[float, int] | None = None
     for cand in cands:
         col, a = cand[1], cand[2]
@@ -401,7 +404,7 @@ def scan(model: SpanModel, arc: Segment, tau_max: float, why: str, c: Control, m
             best = (root, col)
     root, col = best
     k_end = int(np.searchsorted(tau, root))
-    tracked = None if follow else _tracked(m_tr, tau, k_end, f_tr)
+    tracked = None if follow else _tracked(m_tr, tau, k_end, f_tr, departing)
     if tracked is not None and tracked.tau < root:
         return tracked
     ev = _event_of(model, vlabels, sw.shape[1], col, root)
@@ -409,15 +412,19 @@ def scan(model: SpanModel, arc: Segment, tau_max: float, why: str, c: Control, m
     return ev
 
 
-def _tracked(m: np.ndarray | None, tau: np.ndarray, k_end: int, f) -> Event | None:
+def _tracked(m: np.ndarray | None, tau: np.ndarray, k_end: int, f,
+             departing: bool = False) -> Event | None:
     """First local minimum of the tracked margin on grid points before ``k_end``.
 
     Minima well clear of the limit (normalized margin above TRACK_SKIP) are passed
-    over: the run goes on to the one that can become a touch."""
+    over: the run goes on to the one that can become a touch. With ``departing``, a
+    minimum at the start that is on the limit (the run leaves it there) is passed over
+    as well."""
     if m is None:
         return None
     k_end = min(k_end, len(tau) - 1)
-    if k_end >= 1 and m[0] < m[1] and m[0] <= TRACK_SKIP:
+    on_limit = departing and abs(m[0]) <= DEPART_TOL
+    if k_end >= 1 and m[0] < m[1] and m[0] <= TRACK_SKIP and not on_limit:
         return Event("tracked", 0.0, value=float(m[0]))
     for k in range(1, k_end):
         if m[k] <= m[k - 1] and m[k] < m[k + 1] and m[k] <= TRACK_SKIP:
@@ -540,7 +547,8 @@ def run(model: SpanModel, st: State, t0: float, mode: int, barrier: LandingSet |
         if mode < 0 and st.s <= 1e-15 * model.s_scale and st.w <= 0:
             return arcs, Outcome("stall", st, t, value=low)
         arc, tau_max, why = build_arc(model, c, st, t)
-        ev = scan(model, arc, tau_max, why, c, mode, barrier, track, follow)
+        ev = scan(model, arc, tau_max, why, c, mode, barrier, track, follow,
+                  departing=not arcs and t == t0)
         if ev.kind != "tracked" and np.isfinite(ev.value):
             low = min(low, ev.value)
         if ev.tau > 0:
@@ -802,7 +810,7 @@ _MARGIN_LABELS = ("VLS1", "VLS2", "VLS3", "backward")
 
 
 def _touch_backoff(model, traj, out, barrier, t_anchor: float | None = None,
-                   thorough: bool = False):
+                   thorough: bool = False, min_q: float = -np.inf):
     """Step 2.3 as a continuous root: the latest P whose minimal-jerk run just touches
     a limit. phi(t_P) = the first local minimum near the limit of the tracked margins
     along the run from P, relaxed on them (negative when the run crosses one); P solves
@@ -810,7 +818,8 @@ def _touch_backoff(model, traj, out, barrier, t_anchor: float | None = None,
     and points of the current run from ``t_anchor``). A run that crosses a limit not
     yet tracked makes phi undefined there; that limit is tracked in the next round.
     Returns (head, arcs P..Q, touched label) or None; the caller then falls back to
-    bisection on viability."""
+    bisection on viability. A touch whose Q is not past ``min_q`` (the point the last
+    back-off reached: no progress) counts as none found, so the thorough search runs."""
     # a quick search on the arc starts first; a thorough one (a sample of the current
     # run, and the edge of phi's domain) only when that finds nothing
     for deep in ((False, True) if thorough else (False,)):
@@ -820,7 +829,7 @@ def _touch_backoff(model, traj, out, barrier, t_anchor: float | None = None,
                 break
             found, seen = _touch_root(model, traj, out, barrier, labels,
                                       t_anchor if deep else None)
-            if found is not None:
+            if found is not None and found[1][-1].end.u > min_q:
                 return found
             new = tuple(lb for lb in dict.fromkeys(seen)
                         if lb.startswith(_MARGIN_LABELS) and lb not in labels)
@@ -858,6 +867,7 @@ def _touch_root(model, traj, out, barrier, labels, t_anchor):
     cands = {_start_time(model, a) for a in traj if a.t_start < t_end}
     if t_anchor is not None and t_anchor < t_end:
         cands |= set(np.linspace(t_anchor, t_end, 13)[1:-1].tolist())
+    cands |= _before_passages(model, traj, t_end)
     later_t, later_v = t_end, value(t_end)
     for t in sorted(cands, reverse=True):
         v = value(t)
@@ -884,6 +894,33 @@ def _touch_root(model, traj, out, barrier, labels, t_anchor):
                 return got, seen
         later_t, later_v = t, v
     return None, seen
+
+
+def _before_passages(model: SpanModel, traj: list[Segment], t_end: float) -> set[float]:
+    """Back-off candidates just before the start P* of each VSC1 passage arc of ``traj``,
+    geometrically closer to P*: t = P* - d 10^-k, k = 1 .. 14, d the time to the arc
+    start before it.
+
+    P* is a separatrix of the minimal-jerk runs: from later points the run crosses the
+    jerk limit of the turning axis before its turn, from earlier ones that of another
+    axis; only from a window just before P* (its width shrinks exponentially with the
+    run's length) do the runs switch to the other axis at a CASS right before the turn
+    and pass it under that axis's jerk bound. A touch of a later limit by such a run is
+    invisible to an evenly spaced sample."""
+    span = model.u_b - model.u_a
+    out: set[float] = set()
+    starts = [a.t_start for a in traj]
+    for i, a in enumerate(traj):
+        if not isinstance(a, AxisMotionArc) or a.t_start >= t_end or i == 0:
+            continue
+        if not any(abs(a.u_end - u0) <= 1e-9 * span for u0 in model.crit[a.axis]):
+            continue
+        prev = max((s for s in starts[:i] if s < a.t_start), default=None)
+        if prev is None:
+            continue
+        d = a.t_start - prev
+        out |= {a.t_start - d * 10.0**-k for k in range(1, 15) if a.t_start - d * 10.0**-k > prev}
+    return out
 
 
 def _landing_backoff(model: SpanModel, traj: list[Segment], t_anchor: float, out: Outcome,
@@ -1132,9 +1169,8 @@ def _greedy_pass(model: SpanModel, barrier: LandingSet | None,
                 step="start", u=st.u)
         # ---- step 2.3: back off to the latest point P whose minimal-jerk run touches the
         # limit (continuous root); bisection on viability where that is not defined
-        touch = _touch_backoff(model, traj, out, barrier, t, thorough)
-        if touch is not None and touch[1][-1].end.u <= last_q + 1e-12 * (model.u_b - model.u_a):
-            touch = None  # no progress: the touch point is the one just left
+        progress = last_q + 1e-12 * (model.u_b - model.u_a)
+        touch = _touch_backoff(model, traj, out, barrier, t, thorough, progress)
         if landing is not None and (touch is None or len(landing.branches) > 1):
             # step 5 onto a later branch of the backward pass: the latest P whose
             # minimal-jerk run lands on one of them (they bound nothing themselves);
