@@ -1,7 +1,9 @@
 """Benchmark report: FP_CA and FP_CJ against independent optima and peers; writes REPORT.md.
 
-Per case of the suite (the paper's Example 1 and Example 2, a half circle, a helix with
-a weak z axis and a cubic B-spline; V, A and J for each):
+Per case of the suite (ten curves in 2 and 3 axes: the paper's Example 1 and Example 2,
+a half circle, an ellipse arc, a helix with a weak z axis, a cubic Bezier S-curve, a
+rose petal, a lissajous curve, cubic B-splines of several spans in 2 and 3 axes; V, A
+and J for each, each of them active in some of the plans):
 
 * FP_CA total time, and its independent optimum: toppra (TOPP-RA, Interpolation
   discretization, which approaches the optimum from above) on a fine grid of 5000
@@ -12,8 +14,8 @@ a weak z axis and a cubic B-spline; V, A and J for each):
   is installed, the structure-agnostic collocation optimum
   (``feedplan.reference.collocation_optimum``, N = 100/200/400, Richardson);
 * planning times (median of repeats) of FP_CA, FP_CJ, toppra (N = 1000, CA peer) and
-  copp-py TOPP3-LP (101 stations, CJ peer, ``bench_cj_peers.copp_topp3_lp``), all run on
-  the same problem in this process, with their total times and ratios.
+  copp-py TOPP3-LP (101 and 1001 stations, CJ peer, ``bench_cj_peers.copp_topp3_lp``),
+  all run on the same problem in this process, with their total times and ratios.
 
 It ends with the planning time against path length: a zig-zag polyline of 10, 100 and
 1000 stop-to-stop spans, for FP_CA and FP_CJ (``--quick``: FP_CJ at 10 spans only).
@@ -44,8 +46,10 @@ import feedplan  # noqa: E402
 import feedplan.reference  # noqa: E402
 from feedplan import (  # noqa: E402
     Arc,
+    Bezier,
     BSpline,
     Composite,
+    ExpressionPath,
     Helix,
     InfeasibleError,
     Limits,
@@ -55,6 +59,13 @@ from feedplan import (  # noqa: E402
 
 logging.getLogger("toppra").setLevel(logging.ERROR)
 warnings.filterwarnings("ignore", category=RuntimeWarning)
+
+
+#: the rose r = 20 cos(2 theta), one petal: theta from -pi/4 to pi/4 as u goes 0 .. 1
+_ROSE = "(-pi/4+pi/2*u)"
+_LISSAJOUS = ["20*sin(pi*u)", "15*sin(2*pi*u)"]
+_LISSAJOUS_NAME = "lissajous (20 sin πu, 15 sin 2πu); V=60, A=500, J=1e4"
+_LISSAJOUS_LIMITS = Limits(vmax=60, amax=500, jmax=1e4)
 
 
 def suite() -> list[tuple[str, feedplan.Path, Limits]]:
@@ -72,6 +83,17 @@ def suite() -> list[tuple[str, feedplan.Path, Limits]]:
         ("cubic B-spline, 7 control points; V=60, A=500, J=1e4",
          BSpline([[0, 0], [10, 15], [25, -5], [35, 20], [50, 0], [60, 12], [70, 0]], 3),
          Limits(vmax=60, amax=500, jmax=1e4)),
+        ("ellipse arc 30 x 10; V=60, A=500, J=1e4",
+         ExpressionPath(["30*cos(pi*u)", "10*sin(pi*u)"]), Limits(vmax=60, amax=500, jmax=1e4)),
+        ("cubic Bezier S-curve; V=50, A=500, J=1e4",
+         Bezier([[0, 0], [10, 0], [0, 10], [10, 10]]), Limits(vmax=50, amax=500, jmax=1e4)),
+        ("rose petal r = 20 cos 2θ; V=80, A=800, J=2e4",
+         ExpressionPath([f"20*cos(2*{_ROSE})*cos({_ROSE})", f"20*cos(2*{_ROSE})*sin({_ROSE})"]),
+         Limits(vmax=80, amax=800, jmax=2e4)),
+        (_LISSAJOUS_NAME, ExpressionPath(_LISSAJOUS), _LISSAJOUS_LIMITS),
+        ("3-axis cubic B-spline, 6 control points; V=80, A=(800,800,200), J=(2e4,2e4,5e3)",
+         BSpline([[0, 0, 0], [10, 5, 2], [20, -5, 4], [30, 5, 6], [40, 0, 8], [50, 5, 10]], 3),
+         Limits(vmax=80, amax=(800, 800, 200), jmax=(2e4, 2e4, 5e3))),
     ]
 
 
@@ -137,6 +159,10 @@ def run_case(name, path, lim, repeats: int, cj_repeats: int, quick: bool, peers:
         try:
             res, ms = timed(lambda: bench_cj_peers.copp_topp3_lp(copp, path, lim, 101), repeats)
             row["T_copp"], row["copp_ms"] = res[0], 1e3 * ms
+            # the fine grid: seconds per run (its 101-grid start included), fewer repeats
+            res, ms = timed(lambda: bench_cj_peers.copp_topp3_lp(copp, path, lim, 1001),
+                            min(repeats, 3))
+            row["T_copp_fine"], row["copp_fine_ms"] = res[0], 1e3 * ms
         except Exception as exc:  # noqa: BLE001
             row["copp_error"] = f"{type(exc).__name__}: {exc}"
     print("   ", {k: v for k, v in row.items() if k != "name"}, flush=True)
@@ -236,13 +262,15 @@ def report(rows, scal, args, peers, cj_spans, wall, tree) -> str:
         "T* (`collocation_optimum`, CasADi + IPOPT, N = 100/200/400, Richardson; ± its "
         "error estimate)"
         + (" — skipped in --quick." if args.quick else ".")
-        + " Peer: copp-py TOPP3-LP on 101 stations (its jerk bound holds at the stations "
-        "only).",
+        + " Peer: copp-py TOPP3-LP on 101 and 1001 stations (its jerk bound holds at the "
+        "stations only, linearized; it converges from above as the grid is refined); the "
+        "plan-time ratio is against its 101-station run.",
         "",
         "| case | T FP_CA [s] | T FP_CJ [s] | FP_CJ / FP_CA | FP_CJ plan [ms] | T shooting "
-        "[s] | FP_CJ / shooting | T* collocation [s] | FP_CJ / T* | T copp-py [s] "
-        "| copp-py / T* | copp-py plan [ms] | plan-time ratio FP_CJ / copp-py |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "[s] | FP_CJ / shooting | T* collocation [s] | FP_CJ / T* | T copp-py 101 [s] "
+        "| copp-py 101 / T* | copp-py 101 plan [ms] | T copp-py 1001 [s] "
+        "| copp-py 1001 / T* | copp-py 1001 plan [ms] | plan-time ratio FP_CJ / copp-py 101 |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     notes = []
     for r in rows:
@@ -263,6 +291,8 @@ def report(rows, scal, args, peers, cj_spans, wall, tree) -> str:
             f"{fmt(ratio(tcj, r.get('T_cj_shoot')), '.9f')} | {opt_cell} | "
             f"{fmt(ratio(tcj, opt))} | {fmt(r.get('T_copp'))} | "
             f"{fmt(ratio(r.get('T_copp'), opt))} | {fmt(r.get('copp_ms'), '.0f')} | "
+            f"{fmt(r.get('T_copp_fine'))} | {fmt(ratio(r.get('T_copp_fine'), opt))} | "
+            f"{fmt(r.get('copp_fine_ms'), '.0f')} | "
             f"{fmt(ratio(r.get('cj_ms'), r.get('copp_ms')), '.2f')} |")
     if notes:
         out += ["", "Notes:", "", *notes]

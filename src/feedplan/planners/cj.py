@@ -845,13 +845,19 @@ def _touch_root(model, traj, out, barrier, labels, t_anchor):
     seen: list[str] = []
 
     def phi(t: float) -> float:
-        _, _, st = _state_on(traj, t)
-        arcs, o = run(model, st, t, -1, barrier, labels)
-        memo[t] = (arcs, o)
+        if t not in memo:  # the sample and the bracket's polish share their ends
+            _, _, st = _state_on(traj, t)
+            memo[t] = run(model, st, t, -1, barrier, labels)
+        o = memo[t][1]
         if o.kind == "tracked":
             return o.value
-        if o.kind in ("stall", "end"):  # no local minimum: the run stays below or crossed
-            return 1.0 if not o.value < 0 else float(o.value)
+        if o.kind in ("stall", "end"):
+            # no local minimum near the limit: the run crossed it (negative), or stays
+            # clear of it; its lowest margin then keeps phi's slope for the root finder
+            # where it is well clear (a lowest margin near 0 at the run's start is where
+            # the run leaves that limit: 1 as before)
+            v = float(o.value)
+            return v if v < 0 or TRACK_SKIP < v < 1.0 else 1.0
         raise _Undefined(o.reason)
 
     def value(t: float) -> float:
