@@ -154,6 +154,11 @@ class AxisMotionArc(Segment):
 
     def axis_motion(self, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Axis position, velocity and acceleration at local times tau."""
+        if isinstance(tau, np.ndarray) and tau.shape == (1,):  # root solves: in floats
+            t = float(tau[0])
+            return (np.array([self.x0 + t * (self.v0 + t * (self.a0 / 2 + t * self.j / 6))]),
+                    np.array([self.v0 + t * (self.a0 + t * self.j / 2)]),
+                    np.array([self.a0 + t * self.j]))
         x = self.x0 + tau * (self.v0 + tau * (self.a0 / 2 + tau * self.j / 6))
         v = self.v0 + tau * (self.a0 + tau * self.j / 2)
         a = self.a0 + tau * self.j

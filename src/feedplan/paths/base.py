@@ -125,6 +125,8 @@ class Path(ABC):
             return True, np.array([u])
         scalar = np.ndim(u) == 0
         uu = np.atleast_1d(np.asarray(u, dtype=float)).ravel()
+        if uu.size and uu.min() >= 0.0 and uu.max() <= 1.0:  # the common case (no NaN)
+            return scalar, uu.copy()
         if not np.all(np.isfinite(uu)):
             raise InvalidInputError("u must be finite")
         if uu.size and (uu.min() < -1e-12 or uu.max() > 1 + 1e-12):

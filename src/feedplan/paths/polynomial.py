@@ -47,9 +47,20 @@ class Polynomial(Path):
             n = c.shape[1]
             c = c[:, 1:] * np.arange(1, n)[None, :] if n > 1 else np.zeros_like(c)
             self._derived.append(c)
+        # per order and axis, the coefficients from the highest power down, as floats
+        self._horner = [[[float(v) for v in row[::-1]] for row in d] for d in self._derived]
         self._check_regular("Polynomial")
 
     def _evaluate(self, u: np.ndarray, order: int, side: str) -> np.ndarray:
+        if u.size == 1:  # the planner's root solves: Horner in floats (the same roundings)
+            x = float(u[0])
+            out = np.empty((1, self.dim))
+            for k, row in enumerate(self._horner[order]):
+                acc = 0.0
+                for ci in row:
+                    acc = acc * x + ci
+                out[0, k] = acc
+            return out
         c = self._derived[order]
         out = np.zeros((u.size, self.dim))
         for i in range(c.shape[1] - 1, -1, -1):  # Horner, all axes at once
