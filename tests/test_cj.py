@@ -181,6 +181,29 @@ def test_example2_v100_is_bang_bang_singular():
     _collocation_check(plan)
 
 
+def test_example2_with_acceleration_bound_passes_the_turns_on_acceleration_arcs():
+    # Example 2 with V = 100 and A = 800: both turns of y (u = 0.150472, 0.738417) are
+    # passed on acceleration arcs of y (-Ay, +Ay), each a parabola in time stationary
+    # exactly at the turn (a VSC1 passage of an acceleration arc: one condition on the
+    # back-off point). References: shooting of the structure with both passages on the
+    # A arcs (exact switching conditions), and the collocation optimum (1.083679 +-
+    # 4.3e-4 s, structure +Jy, -Jy, -Ay, +Jy, V, +Jy, +Ay, -Jy, V, -Jy, -Ay, +Jy).
+    from feedplan.reference import structure_of
+
+    plan = fp.plan(fp.Polynomial([[0, 10], [0, 100, -400, 300]]),
+                   fp.Limits(vmax=100, amax=800, jmax=1e4))
+    assert structure_of(plan.segments)[0] == ["+Jy", "-Jy", "-Ay", "+Jy", "V", "+Jy", "+Ay",
+                                              "-Jy", "V", "-Jy", "-Ay", "+Jy"]
+    for label, turn in (("-Ay", 0.150472), ("+Ay", 0.738417)):
+        arcs = [s for s in plan.segments if s.control == label and s.u_start < 0.9]
+        assert min(s.u_start for s in arcs) < turn < max(s.u_end for s in arcs)
+    total, shots = reference_time(plan, details=True)
+    assert [p[0] for p in shots[0].passages] == [2, 6]  # the -Ay and +Ay segments
+    assert plan.total_time == pytest.approx(total, rel=1e-9)
+    assert fp.verify(plan).ok
+    _collocation_check(plan)
+
+
 def test_half_circle_with_an_acceleration_bound_at_its_turn():
     # half circle R = 20 with V, A and J (A_y < A_x): at the top y' = 0 and the plan
     # leaves the -Ay arc with jerk arcs of x across the turn (u = 0.4995 .. 0.5001);

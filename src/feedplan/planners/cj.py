@@ -707,7 +707,9 @@ def _vsc1_passage(model: SpanModel, traj: list[Segment], anchor: State, t_anchor
                   out: Outcome, barrier: LandingSet | None, samples: int = 13):
     """Back-off onto a VSC1 passage: the minimal-jerk arc of the axis k that has its
     next x_k' = 0 at u0 reaches u0 with zero axis velocity (its cubic stationary
-    exactly at x_k(u0)), then continues with the same axis jerk on the other side.
+    exactly at x_k(u0)), then continues with the same axis jerk on the other side; or
+    the run's acceleration arc of that axis does (its parabola stationary there), and
+    continues with the same axis acceleration.
 
     phi(t_P) = dir * (x_k(u0) - x_k(tau_s)) / |x_k(u0) - x_k(P)| on the cubic of that
     arc (tau_s: its first stationary time) is continuous in the back-off time t_P:
@@ -729,8 +731,11 @@ def _vsc1_passage(model: SpanModel, traj: list[Segment], anchor: State, t_anchor
             _, _, st = _state_on(traj, t)
             runs[t] = run(model, st, t, -1, barrier)[0]
         arcs = runs[t]
+        # a jerk arc of the axis, or its acceleration arc (on VLS2: a parabola in time
+        # that must be stationary at x_k(u0) just the same)
         idx = [i for i, a in enumerate(arcs)
-               if isinstance(a, AxisMotionArc) and a.axis == k and a.u_start < u0 and a.j != 0]
+               if isinstance(a, AxisMotionArc) and a.axis == k and a.u_start < u0
+               and (a.j != 0 or a.control[1] == "A")]
         if not idx:
             raise _Undefined("no minimal-jerk arc of the axis reaches the VSC1")
         best = idx[-1] if pick == "last" else idx[0]
@@ -776,6 +781,8 @@ def _vsc1_passage(model: SpanModel, traj: list[Segment], anchor: State, t_anchor
         return None
     t_star, (_, pre, a, _), forced = found
     head, _ = _truncate(traj, t_star)
+    if a.j == 0:  # an acceleration arc goes on with the same axis acceleration
+        return head, pre + [forced], Control("A", k, 1 if a.a0 > 0 else -1), t_star
     return head, pre + [forced], Control("J", k, 1 if a.j > 0 else -1), t_star
 
 

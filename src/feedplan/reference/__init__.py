@@ -97,7 +97,7 @@ def reference_time(plan: Any, *, details: bool = False, **shoot_options: Any):
     The plan's segments are split at its stops (``plan.stops``); per span, consecutive
     segments with the same control label are merged and their durations are the
     initial guess of :func:`shoot`; the u at the merged switches tells crossings from
-    bang switches, and a merged +-Jk group whose u range contains a zero of x_k'
+    bang switches, and a merged +-Jk or +-Ak group whose u range contains a zero of x_k'
     becomes a :class:`Passage` (guessed from ``plan.t_at`` / ``plan.u_dot``). Only the
     labels and the guesses come from the plan: the returned time satisfies the exact
     switching conditions independently.
@@ -167,12 +167,13 @@ def _label_ranges(segments: Any) -> list[tuple[float, float]]:
 
 def _passages(plan: Any, labels: list[str], durs: np.ndarray,
               ranges: list[tuple[float, float]]) -> list[Passage]:
-    """Points where a merged +-Jk group crosses x_k' = 0, with guesses from the plan."""
+    """Points where a merged +-Jk or +-Ak group crosses x_k' = 0, with guesses from the
+    plan."""
     from ..limits import AXIS_NAMES
 
     out = []
     for i, (lab, (lo, hi)) in enumerate(zip(labels, ranges, strict=True)):
-        if lab[1:2] != "J" or hi - lo <= 1e-9:
+        if lab[1:2] not in ("J", "A") or hi - lo <= 1e-9:
             continue
         k = AXIS_NAMES.index(lab[2]) if not lab[2:].startswith("q") else int(lab[3:])
         # the ends count too (a passage may sit just inside one); an end on x_k' = 0

@@ -241,12 +241,14 @@ class _Problem:
         )
 
     def anchor_state(self, m: int, s_star: float) -> np.ndarray:
-        """State at passage m: u* (x_k' = 0), s*, and w* from x_k''' s^3 + 3 x_k'' s w = +-J_k."""
+        """State at passage m: u* (x_k' = 0), s*, and w* from x_k''' s^3 + 3 x_k'' s w = +-J_k
+        on a jerk arc (= 0 on an acceleration arc, where the axis jerk is zero)."""
         i, u = self.passages[m]
         c = self.controls[i]
         _, r2, r3 = self.d(u)
         k = c.axis
-        w = (c.sign * self.J[k] - r3[k] * s_star**3) / (3 * r2[k] * s_star)
+        target = c.sign * self.J[k] if c.kind == "J" else 0.0
+        w = (target - r3[k] * s_star**3) / (3 * r2[k] * s_star)
         return np.array([u, s_star, w])
 
     # ---------------------------------------------------------------- conditions
@@ -508,17 +510,18 @@ def shoot(
 
 @dataclass(frozen=True)
 class Passage:
-    """A crossing of x_k' = 0 inside a +-Jk segment (VSC1), with guesses.
+    """A crossing of x_k' = 0 inside a +-Jk or +-Ak segment (VSC1), with guesses.
 
     On a +-Jk arc the control law z = (+-J_k - x_k''' s^3 - 3 x_k'' s w) / x_k' is 0/0
-    where x_k' = 0; an optimal arc can pass there only if the numerator vanishes too,
-    which is one extra condition (and so one more free switch). The shooting splits
-    the segment at the passage point and integrates away from it on both sides.
+    where x_k' = 0 (on a +-Ak arc the same with 0 for +-J_k: the axis jerk is zero);
+    an optimal arc can pass there only if the numerator vanishes too, which is one
+    extra condition (and so one more free switch). The shooting splits the segment
+    at the passage point and integrates away from it on both sides.
 
     Attributes
     ----------
     segment : int
-        Index of the +-Jk segment in ``controls``.
+        Index of the +-Jk or +-Ak segment in ``controls``.
     u : float
         Guess of the parameter where x_k' = 0 (refined to the root).
     s : float [1/s]
@@ -562,9 +565,9 @@ def _check_passages(path: Path, parsed: list[Control], guess: np.ndarray,
     for p in passages:
         if not isinstance(p, Passage):
             raise InvalidInputError(f"passages must hold Passage objects; got {p!r}")
-        if not (0 <= p.segment < len(parsed)) or parsed[p.segment].kind != "J":
+        if not (0 <= p.segment < len(parsed)) or parsed[p.segment].kind not in ("J", "A"):
             raise InvalidInputError(
-                f"passage segment {p.segment} must index a +-J segment of controls"
+                f"passage segment {p.segment} must index a +-J or +-A segment of controls"
             )
         if p.segment in seen:
             raise InvalidInputError(f"at most one passage per segment; segment {p.segment} twice")
