@@ -262,6 +262,13 @@ def _margins(model: SpanModel, arc: Segment, c: Control, mode: int, tau: np.ndar
     """
     u, s, w, z = _arc_state(arc, tau)
     j, a, feed, x1, N = model.kinematics(u, s, w, z, side)
+    if side == "right" and len(model.breaks) and arc.u_end > arc.u_start:
+        # an arc that ends on a breakpoint is on the span before it up to its end (the
+        # state past the breakpoint is judged by the control choice there, VSC2)
+        end = u >= arc.u_end
+        if end.any() and np.any(np.abs(model.breaks - arc.u_end) <= 1e-12):
+            jl, al, fl, x1l, Nl = model.kinematics(u[end], s[end], w[end], z[end], "left")
+            j[end], a[end], feed[end], x1[end], N[end] = jl, al, fl, x1l, Nl
     J = model.J[None, :]
     sg = np.sign(x1) * (np.abs(x1) > model.eps_slope)
     absj = np.abs(j)
@@ -577,22 +584,39 @@ def run(model: SpanModel, st: State, t0: float, mode: int, barrier: LandingSet |
             x1 = float(model.path.evaluate(st.u, 1)[ev.axis])
             c = Control("J", ev.axis, mode * (1 if x1 > 0 else -1))
             continue
+        if ev.kind == "break" and track and VSC2_LABEL in track:
+            # VSC2 tracked: the run's margin at the breakpoint is the width of the jerk
+            # interval past it (x_k''' jumps there); one well clear is passed over
+            m = _vsc2_margin(model, st)
+            if m <= TRACK_SKIP:
+                return arcs, Outcome("tracked", st, t, value=m)
         c = decide(model, st, mode, ignore=ign)  # accel / feed bound reached, or a breakpoint
         if isinstance(c, str):
             if ev.kind == "break":
-                return arcs, Outcome("violation", st, t, _vsc2_label(model, st, mode))
+                return arcs, Outcome("violation", st, t, VSC2_LABEL)
             return arcs, Outcome("violation", st, t, ev.reason or c)
     raise InfeasibleError(f"FP_CJ: more than {MAX_EVENTS} events in one run near u = {st.u:.6g}",
                           step="run", u=st.u)
 
 
-def _vsc2_label(model: SpanModel, st: State, mode: int) -> str:
-    """The margin label of the limit that makes a breakpoint state inadmissible (VSC2)."""
+#: the margin label of a breakpoint state whose jerk interval past the breakpoint is
+#: empty (VSC2): x_k''' jumps there, so a state admissible before it may not be after
+VSC2_LABEL = "VSC2 (breakpoint)"
+
+
+def _vsc2_margin(model: SpanModel, st: State) -> float:
+    """Normalized width of the admissible u-jerk interval just past a breakpoint:
+    (z_hi - z_lo) / min_k (2 J_k / |x_k'|), at most 1, negative where it is empty. It is
+    continuous in the state, so the back-off onto VSC2 (the latest P whose minimal-jerk
+    run reaches the breakpoint with a non-empty interval past it) is a continuous root."""
     u, s, w = np.array([st.u]), np.array([st.s]), np.array([st.w])
-    zlo, _, zhi, _ = model.z_interval(u, s, w)
-    z = zhi if mode > 0 else zlo
-    j, _, _, _, _ = model.kinematics(u, s, w, np.asarray(z, dtype=float))
-    return f"VLS1 ({axis_name(int(np.argmin(model.J - np.abs(j[0]))))} jerk)"
+    zlo, _, zhi, _ = model.z_interval(u, s, w, "right")
+    x1 = np.abs(model.path.evaluate(u, 1, "right")[0])
+    ok = (x1 > model.eps_slope) & model.active
+    if not ok.any():
+        return 1.0
+    scale = float(np.min(2 * model.J[ok] / x1[ok]))
+    return float(zhi[0] - zlo[0]) / scale
 
 
 def _state_on(traj: list[Segment], t: float) -> tuple[int, float, State]:
@@ -813,7 +837,7 @@ def _passage_admissible(model: SpanModel, a: AxisMotionArc, barrier: LandingSet 
     return ev.kind == "passage" and ev.tau >= end
 
 
-_MARGIN_LABELS = ("VLS1", "VLS2", "VLS3", "backward")
+_MARGIN_LABELS = ("VLS1", "VLS2", "VLS3", "VSC2", "backward")
 
 
 def _touch_backoff(model, traj, out, barrier, t_anchor: float | None = None,
@@ -1086,6 +1110,9 @@ def _accept_touch(model, traj, barrier, labels, t_star, arcs, o):
                                    or abs(full.t - t_q) > 1e-3 * (t_q - t_p)):
         return None
     last = arcs[-1]
+    if VSC2_LABEL in labels and np.any(np.abs(model.breaks - last.end.u)
+                                       <= 1e-12 * (model.u_b - model.u_a)):
+        return head, arcs, VSC2_LABEL  # the run reached the breakpoint on VSC2
     _, vi, vlabels, _ = _margins(model, last, _control_of(last), -1, np.array([last.duration]),
                                  barrier)
     touched = min((lb for lb in labels if lb in vlabels), key=lambda lb: vi[0, vlabels.index(lb)])
