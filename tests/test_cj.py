@@ -204,6 +204,28 @@ def test_example2_with_acceleration_bound_passes_the_turns_on_acceleration_arcs(
     _collocation_check(plan)
 
 
+def test_jerk_only_bspline_switches_on_vsc2_at_its_knots():
+    # a monotone C2 cubic B-spline of three spans, jerk bounds only: x''' and y''' jump
+    # at the knots u = 1/3 and 2/3, and a state reached before a knot may leave no
+    # admissible jerk after it (the planner failed at the first knot before). Both
+    # knots are switch points; at 2/3 the back-off meets VSC2: just past the knot the
+    # jerk interval has zero width, both axes at their jerk bounds at once (computed
+    # here from the path's right-side derivatives and the plan's state). At 1/3 the
+    # switch comes from the fallback (latest viable back-off point). No optimum to
+    # compare with: the collocation does not converge on this path (IPOPT iteration
+    # limit), so the plan is checked for feasibility and structure only
+    path = fp.BSpline([[0, 0], [10, 2], [20, 8], [30, 12], [40, 14], [50, 20]], 3)
+    plan = fp.plan(path, fp.Limits(jmax=1e4))
+    assert fp.verify(plan).ok
+    starts = {round(s.u_start, 12): s for s in plan.segments[1:]}
+    assert {round(1 / 3, 12), round(2 / 3, 12)} <= set(starts)
+    seg = starts[round(2 / 3, 12)]
+    u, s, w, z = (float(q[0]) for q in seg.state(np.array([seg.t_start + 1e-12])))
+    d = path.derivatives(seg.u_start, "right")
+    jerk = d[1] * z + 3 * d[2] * s * w + d[3] * s**3
+    assert np.abs(jerk) / 1e4 == pytest.approx([1.0, 1.0], abs=1e-6)
+
+
 def test_half_circle_with_an_acceleration_bound_at_its_turn():
     # half circle R = 20 with V, A and J (A_y < A_x): at the top y' = 0 and the plan
     # leaves the -Ay arc with jerk arcs of x across the turn (u = 0.4995 .. 0.5001);
