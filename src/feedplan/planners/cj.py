@@ -745,7 +745,23 @@ def _vsc1_passage(model: SpanModel, traj: list[Segment], anchor: State, t_anchor
                    if u0 > anchor.u + 1e-9)
     if not ahead:
         return None
-    u0, k = ahead[0]
+    # the next x_k' = 0 after the anchor, and the next one past the crossing (the run
+    # may have passed the first on a speed arc, where a turn of another axis is no VSC1)
+    targets = [ahead[0]]
+    beyond = [a for a in ahead if a[0] > out.state.u]
+    if beyond and beyond[0] != ahead[0]:
+        targets.append(beyond[0])
+    best = None
+    for u0, k in targets:
+        got = _vsc1_passage_onto(model, traj, t_anchor, out, barrier, samples, u0, k)
+        if got is not None and (best is None or got[3] > best[3]):
+            best = got
+    return best
+
+
+def _vsc1_passage_onto(model: SpanModel, traj: list[Segment], t_anchor: float, out: Outcome,
+                       barrier: LandingSet | None, samples: int, u0: float, k: int):
+    """:func:`_vsc1_passage` onto the zero u0 of x_k'."""
     x_star = float(model.path.evaluate(u0, 0)[k])
 
     runs: dict[float, list[Segment]] = {}  # the minimal-jerk run from each time tried
