@@ -226,6 +226,22 @@ def test_jerk_only_bspline_switches_on_vsc2_at_its_knots():
     assert np.abs(jerk) / 1e4 == pytest.approx([1.0, 1.0], abs=1e-6)
 
 
+def test_lissajous_passes_its_second_turn_behind_a_speed_arc():
+    # (20 sin pi u, 15 sin 2 pi u) with V, A and J: the speed arc from u = 0.41 passes the
+    # turn of x at u = 0.5 (no VSC1 on a speed arc) and is stopped by the turn of y at
+    # 0.75, which the passage search must aim at (it aimed at x's and missed it; the plan
+    # slowed to u-dot 0.13 there, 11 % over the optimum). The plan passes both turns of
+    # y on acceleration arcs (-Ay, +Ay), like the collocation optimum (0.994345 +- 2e-4
+    # s, grids 100/200/400). Reference: shooting of the structure with both passages.
+    path = fp.ExpressionPath(["20*sin(pi*u)", "15*sin(2*pi*u)"])
+    plan = fp.plan(path, fp.Limits(vmax=100, amax=1000, jmax=2e4))
+    total, shots = reference_time(plan, details=True)
+    assert [p[1] for p in shots[0].passages] == pytest.approx([0.25, 0.75], abs=1e-12)
+    assert plan.total_time == pytest.approx(total, rel=1e-9)
+    assert plan.total_time == pytest.approx(0.994345, abs=3e-4)
+    assert fp.verify(plan).ok
+
+
 def test_half_circle_with_an_acceleration_bound_at_its_turn():
     # half circle R = 20 with V, A and J (A_y < A_x): at the top y' = 0 and the plan
     # leaves the -Ay arc with jerk arcs of x across the turn (u = 0.4995 .. 0.5001);
