@@ -63,12 +63,6 @@ warnings.filterwarnings("ignore", category=RuntimeWarning)
 
 #: the rose r = 20 cos(2 theta), one petal: theta from -pi/4 to pi/4 as u goes 0 .. 1
 _ROSE = "(-pi/4+pi/2*u)"
-_LISSAJOUS = ["20*sin(3*pi*u)", "15*sin(2*pi*u)"]
-_LISSAJOUS_NAME = "lissajous (20 sin 3πu, 15 sin 2πu); V=100, A=1000, J=2e4"
-# the 1:2 lissajous: the greedy plan misses the acceleration-arc passage of its second
-# turn of y (u = 0.75) and is 11 % slower than the optimum there (a reported gap)
-_LISSAJOUS_12 = ["20*sin(pi*u)", "15*sin(2*pi*u)"]
-_LISSAJOUS_12_NAME = "lissajous (20 sin πu, 15 sin 2πu); V=100, A=1000, J=2e4"
 
 
 def suite() -> list[tuple[str, feedplan.Path, Limits]]:
@@ -93,8 +87,12 @@ def suite() -> list[tuple[str, feedplan.Path, Limits]]:
         ("rose petal r = 20 cos 2θ; V=80, A=800, J=2e4",
          ExpressionPath([f"20*cos(2*{_ROSE})*cos({_ROSE})", f"20*cos(2*{_ROSE})*sin({_ROSE})"]),
          Limits(vmax=80, amax=800, jmax=2e4)),
-        (_LISSAJOUS_NAME, ExpressionPath(_LISSAJOUS), Limits(vmax=100, amax=1000, jmax=2e4)),
-        (_LISSAJOUS_12_NAME, ExpressionPath(_LISSAJOUS_12), Limits(vmax=100, amax=1000, jmax=2e4)),
+        ("lissajous (20 sin 3πu, 15 sin 2πu); V=100, A=1000, J=2e4",
+         ExpressionPath(["20*sin(3*pi*u)", "15*sin(2*pi*u)"]),
+         Limits(vmax=100, amax=1000, jmax=2e4)),
+        ("lissajous (20 sin πu, 15 sin 2πu); V=100, A=1000, J=2e4",
+         ExpressionPath(["20*sin(pi*u)", "15*sin(2*pi*u)"]),
+         Limits(vmax=100, amax=1000, jmax=2e4)),
         ("3-axis cubic B-spline, 6 control points; V=80, A=(800,800,200), J=(2e4,2e4,5e3)",
          BSpline([[0, 0, 0], [10, 5, 2], [20, -5, 4], [30, 5, 6], [40, 0, 8], [50, 5, 10]], 3),
          Limits(vmax=80, amax=(800, 800, 200), jmax=(2e4, 2e4, 5e3))),

@@ -266,7 +266,7 @@ def _margins(model: SpanModel, arc: Segment, c: Control, mode: int, tau: np.ndar
         # an arc that ends on a breakpoint is on the span before it up to its end (the
         # state past the breakpoint is judged by the control choice there, VSC2)
         end = u >= arc.u_end
-        if end.any() and np.any(np.abs(model.breaks - arc.u_end) <= 1e-12):
+        if end.any() and _on_break(model, arc.u_end):
             jl, al, fl, x1l, Nl = model.kinematics(u[end], s[end], w[end], z[end], "left")
             j[end], a[end], feed[end], x1[end], N[end] = jl, al, fl, x1l, Nl
     J = model.J[None, :]
@@ -555,7 +555,7 @@ def run(model: SpanModel, st: State, t0: float, mode: int, barrier: LandingSet |
             return arcs, Outcome("stall", st, t, value=low)
         arc, tau_max, why = build_arc(model, c, st, t)
         ev = scan(model, arc, tau_max, why, c, mode, barrier, track, follow,
-                  departing=not arcs and t == t0)
+                  departing=not arcs)  # still at the run's start point
         if ev.kind != "tracked" and np.isfinite(ev.value):
             low = min(low, ev.value)
         if ev.tau > 0:
@@ -602,6 +602,11 @@ def run(model: SpanModel, st: State, t0: float, mode: int, barrier: LandingSet |
 #: the margin label of a breakpoint state whose jerk interval past the breakpoint is
 #: empty (VSC2): x_k''' jumps there, so a state admissible before it may not be after
 VSC2_LABEL = "VSC2 (breakpoint)"
+
+
+def _on_break(model: SpanModel, u: float) -> bool:
+    """Whether u is one of the span's breakpoints (arcs end on them exactly)."""
+    return bool(np.any(np.abs(model.breaks - u) <= 1e-12 * (model.u_b - model.u_a)))
 
 
 def _vsc2_margin(model: SpanModel, st: State) -> float:
@@ -964,7 +969,7 @@ def _before_passages(model: SpanModel, traj: list[Segment], t_end: float) -> set
     out: set[float] = set()
     starts = [a.t_start for a in traj]
     for i, a in enumerate(traj):
-        if not isinstance(a, AxisMotionArc) or a.t_start >= t_end or i == 0:
+        if not isinstance(a, AxisMotionArc) or a.t_start >= t_end:
             continue
         if not any(abs(a.u_end - u0) <= 1e-9 * span for u0 in model.crit[a.axis]):
             continue
@@ -1126,8 +1131,7 @@ def _accept_touch(model, traj, barrier, labels, t_star, arcs, o):
                                    or abs(full.t - t_q) > 1e-3 * (t_q - t_p)):
         return None
     last = arcs[-1]
-    if VSC2_LABEL in labels and np.any(np.abs(model.breaks - last.end.u)
-                                       <= 1e-12 * (model.u_b - model.u_a)):
+    if VSC2_LABEL in labels and _on_break(model, last.end.u):
         return head, arcs, VSC2_LABEL  # the run reached the breakpoint on VSC2
     _, vi, vlabels, _ = _margins(model, last, _control_of(last), -1, np.array([last.duration]),
                                  barrier)
