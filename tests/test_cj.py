@@ -207,23 +207,66 @@ def test_example2_with_acceleration_bound_passes_the_turns_on_acceleration_arcs(
 def test_jerk_only_bspline_switches_on_vsc2_at_its_knots():
     # a monotone C2 cubic B-spline of three spans, jerk bounds only: x''' and y''' jump
     # at the knots u = 1/3 and 2/3, and a state reached before a knot may leave no
-    # admissible jerk after it (the planner failed at the first knot before). Both
-    # knots are switch points; at 2/3 the back-off meets VSC2: just past the knot the
-    # jerk interval has zero width, both axes at their jerk bounds at once (computed
-    # here from the path's right-side derivatives and the plan's state). At 1/3 the
-    # switch comes from the fallback (latest viable back-off point). No optimum to
-    # compare with: the collocation does not converge on this path (IPOPT iteration
-    # limit), so the plan is checked for feasibility and structure only
+    # admissible jerk after it (the planner failed at the first knot before). In the
+    # quick depth both knots are switch points, and at 2/3 the back-off meets VSC2: just
+    # past the knot the jerk interval has zero width, both axes at their jerk bounds at
+    # once (computed here from the path's right-side derivatives and the plan's state).
+    # At 1/3 the switch comes from the fallback (latest viable back-off point), so the
+    # full search plans the span again against the whole backward pass and lands on it
+    # after the first knot: a faster plan (0.6814 against 0.7234 s), which must still
+    # switch at both knots. No optimum to compare with: the collocation does not
+    # converge on this path (IPOPT iteration limit), so the plans are checked for
+    # feasibility and structure only
+    from feedplan.planners import cj
+
     path = fp.BSpline([[0, 0], [10, 2], [20, 8], [30, 12], [40, 14], [50, 20]], 3)
-    plan = fp.plan(path, fp.Limits(jmax=1e4))
-    assert fp.verify(plan).ok
-    starts = {round(s.u_start, 12): s for s in plan.segments[1:]}
-    assert {round(1 / 3, 12), round(2 / 3, 12)} <= set(starts)
-    seg = starts[round(2 / 3, 12)]
+    limits = fp.Limits(jmax=1e4)
+    segs, _ = cj.plan_span(path, limits, 0.0, 1.0, search="quick")
+    quick = fp.Plan(segs, "cj", limits, path, (0.0, 1.0), {})
+    plan = fp.plan(path, limits)
+    for p in (quick, plan):
+        assert fp.verify(p).ok
+        starts = {round(s.u_start, 12) for s in p.segments[1:]}
+        assert {round(1 / 3, 12), round(2 / 3, 12)} <= starts
+    assert plan.total_time < quick.total_time * (1 - 1e-2)
+    seg = next(s for s in quick.segments if abs(s.u_start - 2 / 3) < 1e-12)
     u, s, w, z = (float(q[0]) for q in seg.state(np.array([seg.t_start + 1e-12])))
     d = path.derivatives(seg.u_start, "right")
     jerk = d[1] * z + 3 * d[2] * s * w + d[3] * s**3
     assert np.abs(jerk) / 1e4 == pytest.approx([1.0, 1.0], abs=1e-6)
+
+
+def test_ellipse_arc_lands_on_the_backward_acceleration_arc():
+    # Half an ellipse (30 cos pi u, 10 sin pi u) with V, A and J. The quick depth's
+    # forward pass leaves the speed arc by the bisection fallback (no touch), and its
+    # only landing target, the first run from rest at u = 1, ends at u = 0.958: that
+    # plan slows to u-dot 0.13 near the end, 8.6 % over the optimum. Its fallbacks send
+    # the span to the landing depth, where the backward pass's acceleration arc (a
+    # later run of it) is a target: the plan becomes the mirror image of its own start,
+    # as the optimum of a path and limits symmetric under u -> 1 - u must be (the
+    # backward pass found only its first run before: a minimal-jerk back-off run that
+    # touched VLS2 and then came to rest was taken as the pass's end). References: that
+    # symmetry, and the collocation optimum (1.288907 +- 2e-4 s in the benchmark)
+    from feedplan.planners import cj
+
+    path = fp.ExpressionPath(["30*cos(pi*u)", "10*sin(pi*u)"])
+    limits = fp.Limits(vmax=60, amax=500, jmax=1e4)
+    plan = fp.plan(path, limits)
+    segs, _ = cj.plan_span(path, limits, 0.0, 1.0, search="quick")
+    assert fp.verify(plan).ok
+    assert plan.total_time < segs[-1].t_end * (1 - 0.05)
+    u = np.linspace(0.01, 0.49, 49)
+    assert plan.u_dot(1 - u) == pytest.approx(plan.u_dot(u), rel=1e-6)
+    _collocation_check(plan)
+
+
+def test_search_option_is_checked():
+    path = fp.Polynomial([[0, 10], [0, 0, 10]])
+    with pytest.raises(fp.InvalidInputError, match="search must be one of"):
+        fp.plan(path, fp.Limits(jmax=1e4), search="deep")
+    # on a case without fallbacks the two searches give the same plan
+    quick = fp.plan(path, fp.Limits(jmax=1e4), search="quick")
+    assert quick.total_time == fp.plan(path, fp.Limits(jmax=1e4)).total_time
 
 
 def test_lissajous_passes_its_second_turn_behind_a_speed_arc():

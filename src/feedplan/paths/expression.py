@@ -189,7 +189,7 @@ class ExpressionPath(Path):
     def _evaluate(self, u: np.ndarray, order: int, side: str) -> np.ndarray:
         out = np.empty((u.size, self.dim), dtype=np.result_type(u, float))
         for i, f in enumerate(self._funcs[order]):  # loop over axes, not points
-            out[:, i] = np.broadcast_to(f(u), u.shape)
+            out[:, i] = f(u)  # a constant derivative comes back as a scalar
         return out
 
     def to_dict(self) -> dict[str, Any]:

@@ -21,8 +21,9 @@ concrete):
    to forward time. The quick depth keeps its first maximal-jerk run (up to the
    first limit it crosses); the thorough depth (run when the quick one cannot
    resolve the span) the whole pass with its own back-offs, each maximal-jerk run of
-   it a landing target (:class:`LandingSet`). The first run bounds the forward pass:
-   s <= s_b(u).
+   it a landing target (:class:`LandingSet`); the landing depth (run when the quick
+   one fell back on bisection somewhere, see :func:`plan_span`) the whole pass with
+   quick back-offs. The first run bounds the forward pass: s <= s_b(u).
 2. Forward pass. Whenever a ``+`` run would cross a limit (VLS1, VSC1/2, VLS3 off
    ITR3, an infeasible VLS2, or s_b), it backs off (step 2.3): P is the latest point
    of the trajectory whose minimal-jerk (``-``) run touches a limit, a VSC1 passage
@@ -47,7 +48,7 @@ import numpy as np
 from scipy import optimize
 
 from ..arcs import AxisMotionArc, Segment, SpeedArc, State
-from ..errors import InfeasibleError
+from ..errors import InfeasibleError, InvalidInputError
 from ..limits import Limits, axis_name
 from ..paths.base import Path
 from ._phase import Control, SpanModel
@@ -252,6 +253,18 @@ def cut(arc: Segment, tau_lo: float, tau_hi: float) -> Segment:
                     feed=arc.feed)
 
 
+def _brentq(f, a: float, b: float, xtol: float) -> float:
+    """brentq to rtol 1e-15 that returns its last bracketed estimate where it runs out
+    of iterations instead of raising: the functions bracketed here (a run's margin as a
+    function of its start) are round-off noisy at that tolerance, and once in 10^2-10^3
+    back-off searches Brent's steps stall on the noise (found by the large property
+    profile). What the estimate is used for is checked afterwards (the touch's
+    acceptance, the final check), so an unconverged last digit cannot pass a violation."""
+    root, _ = optimize.brentq(f, a, b, xtol=xtol, rtol=1e-15, maxiter=200,
+                              full_output=True, disp=False)
+    return float(root)
+
+
 # ====================================================================== margins
 def _margins(model: SpanModel, arc: Segment, c: Control, mode: int, tau: np.ndarray,
              barrier: LandingSet | None, side: str = "right"):
@@ -405,8 +418,7 @@ def scan(model: SpanModel, arc: Segment, tau_max: float, why: str, c: Control, m
         elif not f(b, col) <= 0:  # the grid's sign change is not reproduced (overflow)
             root = b
         else:
-            root = optimize.brentq(lambda t, col=col: f(t, col), a, b,
-                                   xtol=1e-15 * max(1.0, b), rtol=1e-15)
+            root = _brentq(lambda t, col=col: f(t, col), a, b, xtol=1e-15 * max(1.0, b))
         if best is None or root < best[0]:
             best = (root, col)
     root, col = best
@@ -813,8 +825,8 @@ def _vsc1_passage_onto(model: SpanModel, traj: list[Segment], t_anchor: float, o
             if not vals[i - 1] > 0 > vals[i]:
                 continue
             try:
-                t_star = optimize.brentq(lambda t, pick=pick: k_arc(t, pick)[0], float(ts[i - 1]),
-                                         float(ts[i]), xtol=4e-16 * max(1.0, ts[i]), rtol=1e-15)
+                t_star = _brentq(lambda t, pick=pick: k_arc(t, pick)[0], float(ts[i - 1]),
+                                 float(ts[i]), xtol=4e-16 * max(1.0, ts[i]))
                 got = k_arc(t_star, pick)
             except (_Undefined, ValueError, InfeasibleError):
                 continue
@@ -1100,7 +1112,7 @@ def _domain_edge(defined, lo: float, hi: float, iterations: int) -> float:
 
 def _polish_touch(model, traj, barrier, labels, phi, memo, lo: float, hi: float):
     """brentq on phi in the bracket [lo, hi], then the checks of :func:`_accept_touch`."""
-    t_star = optimize.brentq(phi, lo, hi, xtol=4e-16 * max(1.0, hi), rtol=1e-15)
+    t_star = _brentq(phi, lo, hi, xtol=4e-16 * max(1.0, hi))
     if t_star not in memo:
         phi(t_star)
     return _accept_touch(model, traj, barrier, labels, t_star, *memo[t_star])
@@ -1182,7 +1194,8 @@ def _bisect_backoff(model, traj, out, barrier, track):
 
 
 def greedy_pass(model: SpanModel, barrier: LandingSet | None = None, partial: bool = False,
-                landing: LandingSet | None = None, thorough: bool = False):
+                landing: LandingSet | None = None, thorough: bool = False,
+                fallbacks: list[float] | None = None):
     """Steps 1-3 of FP_CJ from (u_a, 0, 0); with a barrier, step 5 as well.
 
     Returns (arcs, how) where how is 'end' (the span end was reached) or 'landed' (the
@@ -1190,12 +1203,14 @@ def greedy_pass(model: SpanModel, barrier: LandingSet | None = None, partial: bo
     backward pass), it returns (branches, how) instead: every maximal-jerk run with the
     trajectory before it, each up to the limit it crossed (see :class:`LandingSet`);
     a case the construction cannot resolve ends the pass there (how = 'partial').
+    ``fallbacks``, when given, receives the u of every back-off that found no touch,
+    landing or passage and took the latest viable point instead (bisection).
     """
     if not partial:
-        return _greedy_pass(model, barrier, None, landing, thorough)
+        return _greedy_pass(model, barrier, None, landing, thorough, fallbacks)
     branches: list[tuple[list[Segment], int]] = []
     try:
-        _, how = _greedy_pass(model, barrier, branches, landing, thorough)
+        _, how = _greedy_pass(model, barrier, branches, landing, thorough, fallbacks)
         return branches, how
     except InfeasibleError:
         return branches, "partial"
@@ -1203,7 +1218,8 @@ def greedy_pass(model: SpanModel, barrier: LandingSet | None = None, partial: bo
 
 def _greedy_pass(model: SpanModel, barrier: LandingSet | None,
                  branches: list[tuple[list[Segment], int]] | None,
-                 landing: LandingSet | None = None, thorough: bool = False):
+                 landing: LandingSet | None = None, thorough: bool = False,
+                 fallbacks: list[float] | None = None):
     traj: list[Segment] = []
     st, t = State(model.u_a, 0.0, 0.0), 0.0
     last_q = -np.inf
@@ -1231,7 +1247,7 @@ def _greedy_pass(model: SpanModel, barrier: LandingSet | None,
         # limit (continuous root); bisection on viability where that is not defined
         progress = last_q + 1e-12 * (model.u_b - model.u_a)
         touch = _touch_backoff(model, traj, out, barrier, t, thorough, progress)
-        if landing is not None and (touch is None or len(landing.branches) > 1):
+        if landing is not None and (touch is None or (thorough and len(landing.branches) > 1)):
             # step 5 onto a later branch of the backward pass: the latest P whose
             # minimal-jerk run lands on one of them (they bound nothing themselves);
             # onto the single first run only where no touch was found (its landings
@@ -1258,6 +1274,8 @@ def _greedy_pass(model: SpanModel, barrier: LandingSet | None,
             continue
         t_lo, t_hi = _bisect_backoff(model, traj, out, barrier, None)
         head, P = _truncate(traj, t_lo)
+        if fallbacks is not None:
+            fallbacks.append(P.u)
         minus, out_m = run(model, P, t_lo, -1, barrier)
         _, Phi = _truncate(traj, t_hi)
         _, out_hi = run(model, Phi, t_hi, -1, barrier)
@@ -1265,13 +1283,15 @@ def _greedy_pass(model: SpanModel, barrier: LandingSet | None,
             raise InfeasibleError(
                 f"FP_CJ: back-off from u = {P.u:.6g} is not viable ({out_m.reason})",
                                   step="back-off", u=P.u)
-        if branches is not None and out_m.kind == "stall":
-            # the backward pass ends here: the minimal-jerk run from P comes to rest
-            # inside the span, so it bounds nothing (the run up to the crossing does)
-            return head, "partial"
         label = out_hi.reason
         val, i, tau = (_touch_point(model, minus, barrier, label, out_hi.t) if minus
                        else (np.inf, 0, 0.0))
+        if branches is not None and out_m.kind == "stall" and val > TOUCH_TOL:
+            # the backward pass ends here: the minimal-jerk run from P comes to rest
+            # inside the span without touching the limit, so it bounds nothing (the run
+            # up to the crossing does). A run that touches it first goes on from there,
+            # as in the forward pass (a minimal-jerk run always ends in a stall)
+            return head, "partial"
         near_end = out_m.state.u >= model.u_b - 1e-7 * (model.u_b - model.u_a)
         if out_m.kind == "end" or (near_end and val > TOUCH_TOL):
             return head + minus, "end"
@@ -1320,27 +1340,51 @@ def _land(traj: list[Segment], backward: list[Segment]) -> list[Segment]:
     return traj + tail
 
 
-def plan_span(path: Path, limits: Limits, u_a: float, u_b: float, **options: Any):
+#: values of the ``search`` option of :func:`plan_span`
+SEARCHES = ("full", "quick")
+
+
+def plan_span(path: Path, limits: Limits, u_a: float, u_b: float, search: str = "full",
+              **options: Any):
     """FP_CJ on the span [u_a, u_b]: segments (times from 0) and diagnostics.
 
-    The construction runs in two depths. The quick one takes the backward trajectory
-    as the maximal-jerk run from rest up to the first limit it meets, and searches
-    back-off points on the arc starts. When it cannot resolve the span, the thorough
-    one runs: the backward pass with its own back-offs (every maximal-jerk run of it a
-    landing target), back-off searches on a sample of each run including the edge of
-    the search function's domain, and denser VSC1 passage searches.
+    The construction runs in up to three depths. The quick one takes the backward
+    trajectory as the maximal-jerk run from rest up to the first limit it meets, and
+    searches back-off points on the arc starts. When its forward pass had to fall back
+    on the latest viable back-off point somewhere (no touch found: the greedy
+    construction may have passed a landing it does not see), the span is planned again
+    against the whole backward pass, each of its maximal-jerk runs a landing target,
+    and the faster of the two plans is kept (both are checked). When the quick depth
+    cannot resolve the span, the thorough one runs: the backward pass with its own
+    thorough back-offs, back-off searches on a sample of each run including the edge
+    of the search function's domain, and denser VSC1 passage searches.
+
+    ``search="quick"`` skips the second try (faster planning, a plan possibly slower
+    to run); the thorough depth still runs where the quick one fails.
     """
+    if search not in SEARCHES:
+        raise InvalidInputError(f"FP_CJ option search must be one of {SEARCHES}; got "
+                                f"{search!r}")
     line = straight_span(path, u_a, u_b)
     if line is not None:
         return _line_span(path, limits, u_a, u_b, line)
+    fallbacks: list[float] = []
     try:
-        return _plan_span(path, limits, u_a, u_b, thorough=False)
-    except InfeasibleError as quick:
+        quick = _plan_span(path, limits, u_a, u_b, "quick", fallbacks)
+    except InfeasibleError as exc:
         try:
-            return _plan_span(path, limits, u_a, u_b, thorough=True)
+            return _plan_span(path, limits, u_a, u_b, "thorough")
         except InfeasibleError as deep:
-            raise InfeasibleError(f"{deep} (the quick search: {quick})", step=deep.step,
+            raise InfeasibleError(f"{deep} (the quick search: {exc})", step=deep.step,
                                   u=deep.u) from deep
+    if not fallbacks or search == "quick":
+        return quick
+    try:
+        landed = _plan_span(path, limits, u_a, u_b, "landing")
+    except InfeasibleError:
+        return quick  # the quick plan stands; the landing depth is only a second try
+    faster = landed[0][-1].t_end < quick[0][-1].t_end * (1 - 1e-12)
+    return landed if faster else quick
 
 
 def _line_span(path: Path, limits: Limits, u_a: float, u_b: float, r1: np.ndarray):
@@ -1385,16 +1429,19 @@ def _line_span(path: Path, limits: Limits, u_a: float, u_b: float, r1: np.ndarra
     return segs, {"forward": segs[:half], "backward": segs[half:]}
 
 
-def _plan_span(path: Path, limits: Limits, u_a: float, u_b: float, thorough: bool):
+def _plan_span(path: Path, limits: Limits, u_a: float, u_b: float, depth: str,
+               fallbacks: list[float] | None = None):
+    """One depth ('quick', 'landing' or 'thorough', see :func:`plan_span`)."""
     model = SpanModel(path, limits, u_a, u_b)
     rev_model = SpanModel(ReversedPath(path, u_a, u_b), limits, u_a, u_b)
+    thorough = depth == "thorough"
     # Step 4, backward trajectory: the greedy construction from (u_b, 0, 0) in reversed
     # time. Every maximal-jerk run of it, up to the limit it crossed, is a branch of
     # the landing set: each of its points can be continued admissibly to rest at u_b.
-    # The quick depth keeps only the first run; the thorough one the pass with its own
+    # The quick depth keeps only the first run; the others the pass with its own
     # back-offs, as far as it resolves. Step 5 is the forward pass landing on them.
-    if thorough:
-        rev_branches, _ = greedy_pass(rev_model, None, partial=True, thorough=True)
+    if depth != "quick":
+        rev_branches, _ = greedy_pass(rev_model, None, partial=True, thorough=thorough)
     else:
         first, _ = run(rev_model, State(u_a, 0.0, 0.0), 0.0, +1, None)
         rev_branches = [(first, len(first))] if first else []
@@ -1406,7 +1453,8 @@ def _plan_span(path: Path, limits: Limits, u_a: float, u_b: float, thorough: boo
     # cannot come to rest at u_b); the later ones are landing targets
     barrier = LandingSet(every.branches[:1])
     forward, how = greedy_pass(model, barrier, thorough=thorough,
-                               landing=every if thorough or len(every.branches) > 1 else None)
+                               landing=every if thorough or len(every.branches) > 1 else None,
+                               fallbacks=fallbacks)
     if how != "landed":
         raise InfeasibleError("FP_CJ: the forward trajectory never met the backward one",
                               step="connection", u=u_b)
