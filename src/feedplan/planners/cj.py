@@ -256,9 +256,9 @@ def cut(arc: Segment, tau_lo: float, tau_hi: float) -> Segment:
 def _brentq(f, a: float, b: float, xtol: float) -> float:
     """brentq to rtol 1e-15 that returns its last bracketed estimate where it runs out
     of iterations instead of raising: the functions bracketed here (a run's margin as a
-    function of its start) are round-off noisy at that tolerance, and once in 10^2-10^3
-    back-off searches Brent's steps stall on the noise (found by the large property
-    profile). What the estimate is used for is checked afterwards (the touch's
+    function of its start) are round-off noisy at that tolerance, and Brent's steps can
+    stall on the noise (scipy raised RuntimeError once in the first 131 problems of the
+    large property profile). What the estimate is used for is checked afterwards (the touch's
     acceptance, the final check), so an unconverged last digit cannot pass a violation."""
     root, _ = optimize.brentq(f, a, b, xtol=xtol, rtol=1e-15, maxiter=200,
                               full_output=True, disp=False)
