@@ -217,12 +217,9 @@ def test_jerk_only_bspline_switches_on_vsc2_at_its_knots():
     # switch at both knots. No optimum to compare with: the collocation does not
     # converge on this path (IPOPT iteration limit), so the plans are checked for
     # feasibility and structure only
-    from feedplan.planners import cj
-
     path = fp.BSpline([[0, 0], [10, 2], [20, 8], [30, 12], [40, 14], [50, 20]], 3)
     limits = fp.Limits(jmax=1e4)
-    segs, _ = cj.plan_span(path, limits, 0.0, 1.0, search="quick")
-    quick = fp.Plan(segs, "cj", limits, path, (0.0, 1.0), {})
+    quick = fp.plan(path, limits, search="quick")
     plan = fp.plan(path, limits)
     for p in (quick, plan):
         assert fp.verify(p).ok
@@ -247,14 +244,12 @@ def test_ellipse_arc_lands_on_the_backward_acceleration_arc():
     # backward pass found only its first run before: a minimal-jerk back-off run that
     # touched VLS2 and then came to rest was taken as the pass's end). References: that
     # symmetry, and the collocation optimum (1.288907 +- 2e-4 s in the benchmark)
-    from feedplan.planners import cj
-
     path = fp.ExpressionPath(["30*cos(pi*u)", "10*sin(pi*u)"])
     limits = fp.Limits(vmax=60, amax=500, jmax=1e4)
     plan = fp.plan(path, limits)
-    segs, _ = cj.plan_span(path, limits, 0.0, 1.0, search="quick")
+    quick = fp.plan(path, limits, search="quick")
     assert fp.verify(plan).ok
-    assert plan.total_time < segs[-1].t_end * (1 - 0.05)
+    assert plan.total_time < quick.total_time * (1 - 0.05)
     u = np.linspace(0.01, 0.49, 49)
     assert plan.u_dot(1 - u) == pytest.approx(plan.u_dot(u), rel=1e-6)
     _collocation_check(plan)

@@ -1249,9 +1249,11 @@ def _greedy_pass(model: SpanModel, barrier: LandingSet | None,
         touch = _touch_backoff(model, traj, out, barrier, t, thorough, progress)
         if landing is not None and (touch is None or (thorough and len(landing.branches) > 1)):
             # step 5 onto a later branch of the backward pass: the latest P whose
-            # minimal-jerk run lands on one of them (they bound nothing themselves);
-            # onto the single first run only where no touch was found (its landings
-            # are mostly found as touches of the barrier)
+            # minimal-jerk run lands on one of them (they bound nothing themselves).
+            # The thorough depth also compares it with a touch found; the landing depth
+            # searches only where no touch was found (where the quick depth fell back),
+            # as both do onto the single first run (its landings are mostly found as
+            # touches of the barrier)
             land = _landing_backoff(model, traj, t, out, landing)
             if land is not None and land[2] == "backward trajectory" and (
                     touch is None or _end_time(land[0]) > _end_time(touch[0])):
