@@ -259,6 +259,8 @@ def test_search_option_is_checked():
     path = fp.Polynomial([[0, 10], [0, 0, 10]])
     with pytest.raises(fp.InvalidInputError, match="search must be one of"):
         fp.plan(path, fp.Limits(jmax=1e4), search="deep")
+    with pytest.raises(fp.InvalidInputError, match=r"unknown option\(s\) \['serach'\]"):
+        fp.plan(path, fp.Limits(jmax=1e4), serach="quick")
     # on a case without fallbacks the two searches give the same plan
     quick = fp.plan(path, fp.Limits(jmax=1e4), search="quick")
     assert quick.total_time == fp.plan(path, fp.Limits(jmax=1e4)).total_time

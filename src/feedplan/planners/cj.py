@@ -1364,6 +1364,9 @@ def plan_span(path: Path, limits: Limits, u_a: float, u_b: float, search: str = 
     ``search="quick"`` skips the second try (faster planning, a plan possibly slower
     to run); the thorough depth still runs where the quick one fails.
     """
+    if options:  # as FP_CA: a misspelt option must not be ignored silently
+        raise InvalidInputError(f"FP_CJ: unknown option(s) {sorted(options)}; known: "
+                                f"['search']")
     if search not in SEARCHES:
         raise InvalidInputError(f"FP_CJ option search must be one of {SEARCHES}; got "
                                 f"{search!r}")
