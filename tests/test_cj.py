@@ -143,6 +143,18 @@ def test_unresolved_case_raises_loudly():
     assert info.value.u is not None
 
 
+def test_landing_search_with_gaps_in_its_domain_raises_infeasible():
+    # found by the large property profile: on this arc the landing search's function is
+    # undefined at points between defined ones (its domain is not an interval), and the
+    # sub-sample of a cell raised the planner's internal "undefined" signal out of
+    # feedplan.plan; the case must end as an InfeasibleError with its reason
+    path = fp.Arc([1.0, -2.0], 37.934504182364584, -0.0, -4.664874479880289)
+    limits = fp.Limits(vmax=598.5348554460271, amax=(1527.2162863787555, 648.1986451932237),
+                       jmax=(2504.9659882001492, 198297.52891453696))
+    with pytest.raises(fp.InfeasibleError, match="cannot resolve"):
+        fp.plan(path, limits)
+
+
 def _collocation_check(plan):
     """The plan against the structure-agnostic direct-collocation optimum of its problem
     (CasADi + IPOPT, grids 100/200/400, Richardson-extrapolated): within the

@@ -36,33 +36,79 @@ def solve_monotone(
                                        float(np.ravel(hi)[0]), xtol, maxiter)])
     lo = np.broadcast_to(np.asarray(lo, dtype=float), target.shape).copy()
     hi = np.broadcast_to(np.asarray(hi, dtype=float), target.shape).copy()
-    flo = f(lo) - target
-    fhi = f(hi) - target
-    increasing = fhi >= flo
-    with np.errstate(divide="ignore", invalid="ignore"):
-        frac = np.where(fhi != flo, -flo / (fhi - flo), 0.5)
-    x = lo + (hi - lo) * np.clip(np.nan_to_num(frac, nan=0.5), 0.0, 1.0)
-    x = np.where(flo == 0, lo, np.where(fhi == 0, hi, x))
-    idx = np.nonzero((flo != 0) & (fhi != 0))[0]
-    for _ in range(maxiter):
-        if idx.size == 0:
-            break
-        xi, loi, hii, ti, inc = x[idx], lo[idx], hi[idx], target[idx], increasing[idx]
-        fx = f(xi) - ti
-        below = np.where(inc, fx < 0, fx > 0)
-        loi = np.where(below, xi, loi)
-        hii = np.where(below, hii, xi)
-        d = df(xi)
+    start = _start_on_nodes(f, target, lo, hi)
+    if start is not None:
+        x, lo, hi, increasing = start
+        idx = np.arange(target.size)
+    else:
+        flo = f(lo) - target
+        fhi = f(hi) - target
+        increasing = fhi >= flo
         with np.errstate(divide="ignore", invalid="ignore"):
-            xn = xi - fx / d
-        bad = ~np.isfinite(xn) | (xn < loi) | (xn > hii)
-        xn = np.where(bad, 0.5 * (loi + hii), xn)
-        xn = np.where(fx == 0, xi, xn)
-        scale = np.maximum(1.0, np.abs(xi))
-        done = (np.abs(xn - xi) <= xtol * scale) | (hii - loi <= xtol * scale) | (fx == 0)
-        x[idx], lo[idx], hi[idx] = xn, loi, hii
-        idx = idx[~done]
+            frac = np.where(fhi != flo, -flo / (fhi - flo), 0.5)
+        x = lo + (hi - lo) * np.clip(np.nan_to_num(frac, nan=0.5), 0.0, 1.0)
+        x = np.where(flo == 0, lo, np.where(fhi == 0, hi, x))
+        idx = np.nonzero((flo != 0) & (fhi != 0))[0]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for _ in range(maxiter):
+            if idx.size == 0:
+                break
+            full = idx.size == target.size  # no gathering while every element is open
+            if full:
+                xi, loi, hii, ti, inc = x, lo, hi, target, increasing
+            else:
+                xi, loi, hii, ti, inc = x[idx], lo[idx], hi[idx], target[idx], increasing[idx]
+            fx = f(xi) - ti
+            zero = fx == 0
+            below = (fx < 0) == inc  # the root lies above xi (fx = 0 ends below)
+            loi = np.where(below, xi, loi)
+            hii = np.where(below, hii, xi)
+            xn = xi - fx / df(xi)
+            # a step that leaves the bracket (or is not finite: NaN compares false) bisects
+            xn = np.where((xn >= loi) & (xn <= hii), xn, 0.5 * (loi + hii))
+            xn = np.where(zero, xi, xn)
+            tol = xtol * np.maximum(1.0, np.abs(xi))
+            done = (np.abs(xn - xi) <= tol) | (hii - loi <= tol) | zero
+            if full:
+                x, lo, hi = xn, loi, hii
+            else:
+                x[idx], lo[idx], hi[idx] = xn, loi, hii
+            idx = idx[~done]
     return x
+
+
+#: targets from which a shared bracket is first sampled on nodes (see _start_on_nodes)
+_NODES_FROM = 64
+_NODES = 33
+
+
+def _start_on_nodes(f, target: np.ndarray, lo: np.ndarray, hi: np.ndarray):
+    """Brackets and first guesses for many targets sharing one bracket: f on evenly
+    spaced nodes of it, each target bracketed between the two nodes around it and
+    started from the chord between them. Newton then needs two or three steps instead
+    of five to eight from the chord of the whole bracket. None where the brackets
+    differ, or where f on the nodes is not strictly monotone (round-off on a flat
+    stretch: the node brackets could then miss the root)."""
+    n = target.size
+    if n < _NODES_FROM or lo.min() != lo.max() or hi.min() != hi.max() or not hi[0] > lo[0]:
+        return None
+    nodes = np.linspace(lo[0], hi[0], _NODES)
+    fn = f(nodes)
+    step = np.diff(fn)
+    if np.all(step > 0):
+        increasing = True
+    elif np.all(step < 0):
+        increasing, fn, nodes = False, fn[::-1], nodes[::-1]
+    else:
+        return None
+    # fn ascending now; nodes ascending in u for increasing f, descending otherwise
+    k = np.clip(np.searchsorted(fn, target), 1, _NODES - 1)
+    f0, f1, u0, u1 = fn[k - 1], fn[k], nodes[k - 1], nodes[k]
+    x = u0 + (u1 - u0) * np.clip((target - f0) / (f1 - f0), 0.0, 1.0)
+    b_lo, b_hi = np.minimum(u0, u1), np.maximum(u0, u1)
+    # a target beyond the values on the nodes has its root at the bracket's end
+    x = np.where(target <= fn[0], nodes[0], np.where(target >= fn[-1], nodes[-1], x))
+    return x, b_lo, b_hi, np.full(n, increasing)
 
 
 def _solve_scalar(f, df, target: float, lo: float, hi: float, xtol: float, maxiter: int) -> float:
@@ -71,9 +117,20 @@ def _solve_scalar(f, df, target: float, lo: float, hi: float, xtol: float, maxit
 
     def g(x: float) -> float:
         one[0] = x
-        return float(f(one)[0]) - target
+        return float(f(one)[0])
 
-    flo, fhi = g(lo), g(hi)
+    def dg(x: float) -> float:
+        one[0] = x
+        return float(df(one)[0])
+
+    return solve_scalar(g, dg, target, lo, hi, xtol=xtol, maxiter=maxiter)
+
+
+def solve_scalar(g: Callable[[float], float], dg: Callable[[float], float], target: float,
+                 lo: float, hi: float, *, xtol: float = 1e-15, maxiter: int = 100) -> float:
+    """Solve g(x) = target for x in [lo, hi], g monotone there, with float callables:
+    the safeguarded Newton iteration of :func:`solve_monotone` for one element."""
+    flo, fhi = g(lo) - target, g(hi) - target
     if flo == 0:
         return lo
     if fhi == 0:
@@ -81,15 +138,14 @@ def _solve_scalar(f, df, target: float, lo: float, hi: float, xtol: float, maxit
     inc = fhi > flo
     x = lo + (hi - lo) * min(max(-flo / (fhi - flo), 0.0), 1.0) if fhi != flo else 0.5 * (lo + hi)
     for _ in range(maxiter):
-        fx = g(x)
+        fx = g(x) - target
         if fx == 0:
             return x
         if (fx < 0) == inc:
             lo = x
         else:
             hi = x
-        one[0] = x
-        d = float(df(one)[0])
+        d = dg(x)
         xn = x - fx / d if d != 0 else np.nan
         if not (lo <= xn <= hi):
             xn = 0.5 * (lo + hi)

@@ -63,6 +63,10 @@ class SpanModel:
         self.sigma_max = float(np.max(np.linalg.norm(d1, axis=1)))
         self.eps_slope = ZERO_SLOPE_RTOL * self.sigma_max
         self.active = np.max(np.abs(d1), axis=0) > 1e-9 * self.sigma_max
+        # the same as lists of floats, for the planner's scalar margin evaluations
+        self.J_list = [float(q) for q in self.J]
+        self.A_list = None if self.A is None else [float(q) for q in self.A]
+        self.active_list = [bool(q) for q in self.active]
         bp = np.asarray(path.breakpoints, dtype=float)
         self.breaks = np.sort(bp[(bp > self.u_a) & (bp < self.u_b)])
         self.crit = [self._zeros(k, grid, d1[:, k]) if self.active[k] else np.empty(0)

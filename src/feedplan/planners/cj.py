@@ -41,12 +41,14 @@ concrete):
 
 from __future__ import annotations
 
+import bisect
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 from scipy import optimize
 
+from .._roots import solve_scalar
 from ..arcs import AxisMotionArc, Segment, SpeedArc, State
 from ..errors import InfeasibleError, InvalidInputError
 from ..limits import Limits, axis_name
@@ -100,6 +102,15 @@ class Trajectory:
             out[m] = _s_at_u(arc, uu)
         return out
 
+    def s_at_one(self, u: float) -> float:
+        """:meth:`s_at` at one u, in floats on jerk and acceleration arcs."""
+        arcs = self.arcs
+        if not u >= arcs[0].u_start:
+            return np.inf
+        i = min(max(bisect.bisect_right([a.u_start for a in arcs], u) - 1, 0), len(arcs) - 1)
+        arc = arcs[i]
+        return _s_at_u_one(arc, min(max(u, arc.u_start), arc.u_end))
+
     def arc_at(self, u: float) -> Segment | None:
         return next((a for a in self.arcs if a.u_start <= u <= a.u_end), None)
 
@@ -140,6 +151,17 @@ class LandingSet:
                 out[m] = np.maximum(out[m], b.run.s_at(u[m]))
         return np.where(out == -np.inf, np.inf, out)
 
+    def s_at_one(self, u: float) -> float:
+        """:meth:`s_at` at one u (the root solves' case)."""
+        out = -np.inf
+        for b in self.branches:
+            if b.lo <= u <= b.hi:
+                v = b.run.s_at_one(u)
+                if v != v:  # NaN wins, as in np.maximum
+                    return v
+                out = max(out, v)
+        return np.inf if out == -np.inf else out
+
     def branch_at(self, u: float, s: float) -> Branch | None:
         """The branch whose run at u is closest to ``s`` (the one a landing touched)."""
         best, gap = None, np.inf
@@ -163,6 +185,24 @@ def _s_at_u(arc: Segment, u: np.ndarray) -> np.ndarray:
     with np.errstate(divide="ignore", invalid="ignore"):
         out = np.where(inside, v / x1, out)
     return out
+
+
+def _s_at_u_one(arc: Segment, u: float) -> float:
+    """:func:`_s_at_u` at one u: in floats strictly inside a jerk or acceleration arc
+    (the same operations: the time on the arc's cubic by the safeguarded Newton
+    iteration of ``solve_monotone``), the array path elsewhere."""
+    if (type(arc) is AxisMotionArc and arc.u_start < u < arc.u_end and arc.duration > 0
+            and not arc._passages()):
+        k, one = arc.axis, np.array([u])
+        x = float(arc.path._evaluate(one, 0, "right")[0, k])
+        x0, v0, a0, j = arc.x0, arc.v0, arc.a0, arc.j
+        tau = solve_scalar(lambda t: x0 + t * (v0 + t * (a0 / 2 + t * j / 6)),
+                           lambda t: v0 + t * (a0 + t * j / 2), x, 0.0, arc.duration)
+        tau = (arc.t_start + min(max(tau, 0.0), arc.duration)) - arc.t_start  # as time_at
+        x1 = float(arc.path._evaluate(one, 1, "right")[0, k])
+        if x1 != 0.0:
+            return (v0 + tau * (a0 + tau * j / 2)) / x1
+    return float(_s_at_u(arc, np.array([u]))[0])
 
 
 # ====================================================================== arcs
@@ -265,6 +305,63 @@ def _brentq(f, a: float, b: float, xtol: float) -> float:
     return float(root)
 
 
+def _margin_row(model: SpanModel, arc: Segment, c: Control, mode: int, t: float,
+                barrier: LandingSet | None) -> np.ndarray:
+    """Every margin of :func:`_margins` (switch columns, then violation columns) at the
+    one local time ``t``: what the root finders on an arc evaluate, a few hundred times
+    per plan. A jerk or acceleration arc inside its range is evaluated in floats (the
+    same formulas, a tenth of the cost of the array path); its start, its end and
+    passage arcs take the array path, which handles them."""
+    row = _axis_arc_row(model, arc, c, mode, t, barrier)
+    if row is not None:
+        return row
+    sw, vi, _, _ = _margins(model, arc, c, mode, np.array([t]), barrier)
+    return np.hstack([sw, vi])[0]
+
+
+def _axis_arc_row(model, arc, c, mode, t, barrier) -> np.ndarray | None:
+    """:func:`_margin_row` on an AxisMotionArc strictly inside its range, in floats;
+    None where the array path must decide (t = 0, the arc's end, x_k' = 0, passages)."""
+    if type(arc) is not AxisMotionArc or not t > 0.0 or arc._passages():
+        return None
+    k = arc.axis
+    x = arc.x0 + t * (arc.v0 + t * (arc.a0 / 2 + t * arc.j / 6))
+    v = arc.v0 + t * (arc.a0 + t * arc.j / 2)
+    acc = arc.a0 + t * arc.j
+    u = float(arc._u_of_x(np.array([x]))[0])
+    if not u < arc.u_end:
+        return None
+    d = model.path._derivatives(np.array([u]), "right")
+    x1, x2, x3 = d[1, 0].tolist(), d[2, 0].tolist(), d[3, 0].tolist()
+    if x1[k] == 0.0:
+        return None
+    s = v / x1[k]
+    w = (acc - x2[k] * s * s) / x1[k]
+    z = (arc.j - x3[k] * s**3 - 3 * x2[k] * s * w) / x1[k]
+    dim, inf = model.dim, np.inf
+    J, A, eps = model.J_list, model.A_list, model.eps_slope
+    sw_m, vi_m, am = [inf] * dim, [inf] * dim, []
+    for i in range(dim):
+        j = x3[i] * s**3 + 3 * x2[i] * s * w + x1[i] * z
+        if model.active_list[i] and not (c.kind == "J" and i == c.axis):
+            sg = (1.0 if x1[i] > 0 else -1.0) if abs(x1[i]) > eps else 0.0
+            if sg != 0.0:
+                up, lo = (J[i] - sg * j) / J[i], (J[i] + sg * j) / J[i]
+                sw_m[i], vi_m[i] = (up, lo) if mode > 0 else (lo, up)
+            else:  # x_k' = 0: both sides are violations
+                vi_m[i] = (J[i] - abs(j)) / J[i]
+        if A is not None:
+            a = x2[i] * s**2 + x1[i] * w
+            am.append(inf if c.kind == "A" and i == c.axis else (A[i] - abs(a)) / A[i])
+    row = sw_m + vi_m + am
+    if model.V is not None:
+        feed = float(np.sqrt(sum(q * q for q in x1))) * s
+        row.append(inf if c.kind == "V" else (model.V - feed) / model.V)
+    if barrier is not None:
+        row.append((barrier.s_at_one(u) - s) / model.s_scale)
+    return np.array(row)
+
+
 # ====================================================================== margins
 def _margins(model: SpanModel, arc: Segment, c: Control, mode: int, tau: np.ndarray,
              barrier: LandingSet | None, side: str = "right"):
@@ -355,12 +452,11 @@ def scan(model: SpanModel, arc: Segment, tau_max: float, why: str, c: Control, m
         allm[:, tcs] = np.inf
 
     def f_tr(t):
-        s2, v2, _, _ = _margins(model, arc, c, mode, np.array([t]), barrier)
-        return float(np.nan_to_num(np.hstack([s2, v2])[0, tcs], nan=-1.0).min()) + CROSS_TOL / 2
+        row = _margin_row(model, arc, c, mode, t, barrier)
+        return float(np.nan_to_num(row[tcs], nan=-1.0).min()) + CROSS_TOL / 2
 
     def f(t, col):
-        s2, v2, _, _ = _margins(model, arc, c, mode, np.array([t]), barrier)
-        m = np.hstack([s2, v2])[0, col]
+        m = _margin_row(model, arc, c, mode, t, barrier)[col]
         return -1.0 if np.isnan(m) else m + CROSS_TOL / 2
 
     bad = allm < -CROSS_TOL
@@ -1038,8 +1134,10 @@ def _landing_backoff(model: SpanModel, traj: list[Segment], t_anchor: float, out
         a = arcs[i]
 
         def f(x, a=a):
+            # capped: +inf where no branch covers u would turn the minimizer's
+            # parabolic steps into inf - inf
             u1, s1, _, _ = _arc_state(a, np.array([x]))
-            return float((targets.s_at(u1) - s1)[0]) / model.s_scale
+            return min(float((targets.s_at(u1) - s1)[0]) / model.s_scale, 1e3)
 
         lo_x = pts[k - 1][1] if pts[k - 1][0] == i else 0.0
         hi_x = pts[k + 1][1] if pts[k + 1][0] == i else a.duration
@@ -1055,20 +1153,18 @@ def _landing_backoff(model: SpanModel, traj: list[Segment], t_anchor: float, out
                                    q_arcs[-1].t_end if q_arcs else t, value=val))
         return val
 
-    def defined(t: float) -> bool:
+    def value(t: float) -> float:
+        """phi, NaN where it is not defined (the domain need not be an interval)."""
         try:
-            phi(t)
-            return True
+            return phi(t)
         except _Undefined:
-            return False
+            return float("nan")
+
+    def defined(t: float) -> bool:
+        return not np.isnan(value(t))
 
     ts = np.linspace(t_anchor, out.t, 25)
-    vals = []
-    for tt in ts:
-        try:
-            vals.append(phi(float(tt)))
-        except _Undefined:
-            vals.append(np.nan)
+    vals = [value(float(tt)) for tt in ts]
     for i in range(len(ts) - 1, 0, -1):
         lo, hi = float(ts[i - 1]), float(ts[i])
         if not vals[i - 1] > 0 and not np.isnan(vals[i]):
@@ -1077,10 +1173,10 @@ def _landing_backoff(model: SpanModel, traj: list[Segment], t_anchor: float, out
             # phi stops being defined inside the cell: its last defined point may
             # already be a crossing
             hi = _domain_edge(defined, lo, hi, 60)
-            if not phi(lo) > 0 >= phi(hi):
+            if not value(lo) > 0 >= value(hi):
                 # the sign change may sit in the narrow defined end of the cell
                 sub = np.linspace(lo, hi, 17)
-                sv = [phi(float(x)) for x in sub]
+                sv = [value(float(x)) for x in sub]
                 cells = [c for c in range(16) if sv[c] > 0 >= sv[c + 1]]
                 if not cells:
                     continue

@@ -1,0 +1,68 @@
+"""The bracketed monotone root solver (``feedplan._roots``) against scipy's brentq.
+
+Reference: ``scipy.optimize.brentq`` on each target separately (an independent
+bracketing method), to the same tolerance."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy import optimize
+
+from feedplan._roots import solve_monotone, solve_scalar
+
+# monotone on [0, 1]: (f, f'), increasing and decreasing, steep and flat stretches
+FUNCTIONS = {
+    "square": (lambda u: 10 * u**2, lambda u: 20 * u),
+    "cubic with a flat point": (lambda u: (u - 0.4) ** 3, lambda u: 3 * (u - 0.4) ** 2),
+    "decreasing": (lambda u: -np.sinh(3 * u) - u, lambda u: -3 * np.cosh(3 * u) - 1),
+    "nearly linear": (lambda u: 5 * u + 1e-3 * np.sin(7 * u), lambda u: 5 + 7e-3 * np.cos(7 * u)),
+}
+
+
+def _reference(f, target):
+    if target == f(0.0):
+        return 0.0
+    if target == f(1.0):
+        return 1.0
+    return optimize.brentq(lambda u: f(u) - target, 0.0, 1.0, xtol=1e-15, rtol=8.9e-16)
+
+
+@pytest.mark.parametrize("name", FUNCTIONS)
+@pytest.mark.parametrize("n", [1, 10, 64, 550])
+def test_many_targets_in_one_bracket_match_brentq(name, n):
+    # n >= 64 takes the node start (each target bracketed between sampled nodes), fewer
+    # the chord of the whole bracket: both must give the roots
+    f, df = FUNCTIONS[name]
+    lo_v, hi_v = sorted((f(0.0), f(1.0)))
+    target = np.linspace(lo_v, hi_v, n) if n > 1 else np.array([0.3 * lo_v + 0.7 * hi_v])
+    got = solve_monotone(f, df, target, np.zeros(n), np.ones(n))
+    ref = np.array([_reference(f, t) for t in target])
+    assert np.max(np.abs(got - ref)) <= 1e-13
+    assert np.all((got >= 0) & (got <= 1))
+
+
+def test_targets_beyond_the_values_end_on_the_bracket():
+    f, df = FUNCTIONS["square"]
+    target = np.r_[np.linspace(0.0, 10.0, 70), [-1.0, 11.0]]
+    got = solve_monotone(f, df, target, np.zeros(72), np.ones(72))
+    assert got[-2] == 0.0 and got[-1] == 1.0
+    assert np.max(np.abs(got[:70] - np.sqrt(target[:70] / 10))) <= 1e-14
+
+
+def test_unsorted_targets_and_separate_brackets():
+    f, df = FUNCTIONS["decreasing"]
+    rng = np.random.default_rng(0)
+    u = rng.uniform(0.0, 1.0, 100)
+    lo = np.clip(u - rng.uniform(0, 0.5, 100), 0, 1)
+    hi = np.clip(u + rng.uniform(0, 0.5, 100), 0, 1)
+    got = solve_monotone(f, df, f(u), lo, hi)
+    assert np.max(np.abs(got - u)) <= 1e-13
+
+
+def test_scalar_solver_matches_the_array_solver():
+    f, df = FUNCTIONS["cubic with a flat point"]
+    for t in np.linspace(f(0.0), f(1.0), 9):
+        one = solve_monotone(f, df, np.array([t]), np.zeros(1), np.ones(1))[0]
+        assert solve_scalar(f, df, float(t), 0.0, 1.0) == one
+        assert abs(one - _reference(f, t)) <= 1e-13
