@@ -155,6 +155,12 @@ def test_landing_search_with_gaps_in_its_domain_raises_infeasible():
         fp.plan(path, limits)
 
 
+# numpy's floating-point warnings from inside the planner are not for the user (they
+# leaked from scipy's minimizer and from inf * 0 in the kinematics of a state at
+# infinite u-dot): these cases met both
+NO_WARNINGS = pytest.mark.filterwarnings("error::RuntimeWarning")
+
+
 def _collocation_check(plan):
     """The plan against the structure-agnostic direct-collocation optimum of its problem
     (CasADi + IPOPT, grids 100/200/400, Richardson-extrapolated): within the
@@ -171,6 +177,7 @@ def _collocation_check(plan):
     assert all(t > plan.total_time for t in opt.times), opt
 
 
+@NO_WARNINGS
 def test_example2_v100_is_bang_bang_singular():
     # Example 2 with V = 100: the feed bound binds on two intervals. After the first
     # speed arc the plan leaves VLS3 with the minimal jerk (+Jy), switches to -Jx at a
@@ -294,6 +301,7 @@ def test_lissajous_passes_its_second_turn_behind_a_speed_arc():
     assert fp.verify(plan).ok
 
 
+@NO_WARNINGS
 def test_half_circle_with_an_acceleration_bound_at_its_turn():
     # half circle R = 20 with V, A and J (A_y < A_x): at the top y' = 0 and the plan
     # leaves the -Ay arc with jerk arcs of x across the turn (u = 0.4995 .. 0.5001);
@@ -313,6 +321,7 @@ TURN_CASES = {
 }
 
 
+@NO_WARNINGS
 @pytest.mark.parametrize("name", list(TURN_CASES))
 def test_turn_cases_against_shooting(name):
     # a minimal-jerk run that turns exactly at x_k' = 0 is a passage, not a rest: the

@@ -31,8 +31,6 @@ def _reference(f, target):
 @pytest.mark.parametrize("name", FUNCTIONS)
 @pytest.mark.parametrize("n", [1, 10, 64, 550])
 def test_many_targets_in_one_bracket_match_brentq(name, n):
-    # n >= 64 takes the node start (each target bracketed between sampled nodes), fewer
-    # the chord of the whole bracket: both must give the roots
     f, df = FUNCTIONS[name]
     lo_v, hi_v = sorted((f(0.0), f(1.0)))
     target = np.linspace(lo_v, hi_v, n) if n > 1 else np.array([0.3 * lo_v + 0.7 * hi_v])

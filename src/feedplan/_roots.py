@@ -36,19 +36,14 @@ def solve_monotone(
                                        float(np.ravel(hi)[0]), xtol, maxiter)])
     lo = np.broadcast_to(np.asarray(lo, dtype=float), target.shape).copy()
     hi = np.broadcast_to(np.asarray(hi, dtype=float), target.shape).copy()
-    start = _start_on_nodes(f, target, lo, hi)
-    if start is not None:
-        x, lo, hi, increasing = start
-        idx = np.arange(target.size)
-    else:
-        flo = f(lo) - target
-        fhi = f(hi) - target
-        increasing = fhi >= flo
-        with np.errstate(divide="ignore", invalid="ignore"):
-            frac = np.where(fhi != flo, -flo / (fhi - flo), 0.5)
-        x = lo + (hi - lo) * np.clip(np.nan_to_num(frac, nan=0.5), 0.0, 1.0)
-        x = np.where(flo == 0, lo, np.where(fhi == 0, hi, x))
-        idx = np.nonzero((flo != 0) & (fhi != 0))[0]
+    flo = f(lo) - target
+    fhi = f(hi) - target
+    increasing = fhi >= flo
+    with np.errstate(divide="ignore", invalid="ignore"):
+        frac = np.where(fhi != flo, -flo / (fhi - flo), 0.5)
+    x = lo + (hi - lo) * np.clip(np.nan_to_num(frac, nan=0.5), 0.0, 1.0)
+    x = np.where(flo == 0, lo, np.where(fhi == 0, hi, x))
+    idx = np.nonzero((flo != 0) & (fhi != 0))[0]
     with np.errstate(divide="ignore", invalid="ignore"):
         for _ in range(maxiter):
             if idx.size == 0:
@@ -75,40 +70,6 @@ def solve_monotone(
                 x[idx], lo[idx], hi[idx] = xn, loi, hii
             idx = idx[~done]
     return x
-
-
-#: targets from which a shared bracket is first sampled on nodes (see _start_on_nodes)
-_NODES_FROM = 64
-_NODES = 33
-
-
-def _start_on_nodes(f, target: np.ndarray, lo: np.ndarray, hi: np.ndarray):
-    """Brackets and first guesses for many targets sharing one bracket: f on evenly
-    spaced nodes of it, each target bracketed between the two nodes around it and
-    started from the chord between them. Newton then needs two or three steps instead
-    of five to eight from the chord of the whole bracket. None where the brackets
-    differ, or where f on the nodes is not strictly monotone (round-off on a flat
-    stretch: the node brackets could then miss the root)."""
-    n = target.size
-    if n < _NODES_FROM or lo.min() != lo.max() or hi.min() != hi.max() or not hi[0] > lo[0]:
-        return None
-    nodes = np.linspace(lo[0], hi[0], _NODES)
-    fn = f(nodes)
-    step = np.diff(fn)
-    if np.all(step > 0):
-        increasing = True
-    elif np.all(step < 0):
-        increasing, fn, nodes = False, fn[::-1], nodes[::-1]
-    else:
-        return None
-    # fn ascending now; nodes ascending in u for increasing f, descending otherwise
-    k = np.clip(np.searchsorted(fn, target), 1, _NODES - 1)
-    f0, f1, u0, u1 = fn[k - 1], fn[k], nodes[k - 1], nodes[k]
-    x = u0 + (u1 - u0) * np.clip((target - f0) / (f1 - f0), 0.0, 1.0)
-    b_lo, b_hi = np.minimum(u0, u1), np.maximum(u0, u1)
-    # a target beyond the values on the nodes has its root at the bracket's end
-    x = np.where(target <= fn[0], nodes[0], np.where(target >= fn[-1], nodes[-1], x))
-    return x, b_lo, b_hi, np.full(n, increasing)
 
 
 def _solve_scalar(f, df, target: float, lo: float, hi: float, xtol: float, maxiter: int) -> float:

@@ -19,7 +19,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from ._roots import solve_monotone
+from ._roots import solve_monotone, solve_scalar
 from .errors import InvalidInputError
 from .paths.base import Path
 
@@ -242,6 +242,12 @@ class AxisMotionArc(Segment):
 
     def _u_of_x(self, x: np.ndarray) -> np.ndarray:
         k = self.axis
+        if x.size == 1:  # the root solves' case, in floats (the same iteration)
+            ev1 = self.path._evaluate_axis
+            return np.array([solve_scalar(lambda u: ev1(u, 0, "right", k),
+                                          lambda u: ev1(u, 1, "right", k), float(x.ravel()[0]),
+                                          min(self.u_start, self.u_end),
+                                          max(self.u_start, self.u_end))])
         lo = np.full(x.shape, min(self.u_start, self.u_end))
         hi = np.full(x.shape, max(self.u_start, self.u_end))
         ev = self.path._evaluate  # inputs are already clipped to the segment's u-range

@@ -78,6 +78,11 @@ class Path(ABC):
     def _evaluate(self, u: np.ndarray, order: int, side: str) -> np.ndarray:
         """Derivative of ``order`` at the 1-D array ``u``; shape (n, dim)."""
 
+    def _evaluate_axis(self, u: float, order: int, side: str, k: int) -> float:
+        """:meth:`_evaluate` of one axis at one u, as a float (the planner's scalar root
+        solves); override where a float evaluation is cheaper, with the same roundings."""
+        return float(self._evaluate(np.array([u]), order, side)[0, k])
+
     def evaluate(self, u: Any, order: int = 0, side: str = "right") -> np.ndarray:
         """The ``order``-th derivative d^k r / du^k at ``u`` (order 0..3).
 

@@ -67,6 +67,12 @@ class Polynomial(Path):
             out = out * u[:, None] + c[:, i][None, :]
         return out
 
+    def _evaluate_axis(self, u: float, order: int, side: str, k: int) -> float:
+        acc = 0.0
+        for ci in self._horner[order][k]:  # as the one-element case of _evaluate
+            acc = acc * u + ci
+        return acc
+
     def to_dict(self) -> dict[str, Any]:
         return {"type": "Polynomial", "coefficients": self.coefficients.tolist()}
 

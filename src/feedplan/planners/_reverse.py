@@ -32,6 +32,11 @@ class ReversedPath(Path):
         v = np.clip(self.u_a + self.u_b - u, self.u_a, self.u_b)
         return (-1.0) ** order * self.base._evaluate(v, order, other)
 
+    def _evaluate_axis(self, u: float, order: int, side: str, k: int) -> float:
+        other = "left" if side == "right" else "right"
+        v = min(max(self.u_a + self.u_b - u, self.u_a), self.u_b)
+        return (-1.0) ** order * self.base._evaluate_axis(v, order, other, k)
+
     def to_dict(self) -> dict[str, Any]:  # pragma: no cover - internal view
         return {"type": "ReversedPath"}
 

@@ -193,13 +193,13 @@ def _s_at_u_one(arc: Segment, u: float) -> float:
     iteration of ``solve_monotone``), the array path elsewhere."""
     if (type(arc) is AxisMotionArc and arc.u_start < u < arc.u_end and arc.duration > 0
             and not arc._passages()):
-        k, one = arc.axis, np.array([u])
-        x = float(arc.path._evaluate(one, 0, "right")[0, k])
+        k = arc.axis
+        x = arc.path._evaluate_axis(u, 0, "right", k)
         x0, v0, a0, j = arc.x0, arc.v0, arc.a0, arc.j
         tau = solve_scalar(lambda t: x0 + t * (v0 + t * (a0 / 2 + t * j / 6)),
                            lambda t: v0 + t * (a0 + t * j / 2), x, 0.0, arc.duration)
         tau = (arc.t_start + min(max(tau, 0.0), arc.duration)) - arc.t_start  # as time_at
-        x1 = float(arc.path._evaluate(one, 1, "right")[0, k])
+        x1 = arc.path._evaluate_axis(u, 1, "right", k)
         if x1 != 0.0:
             return (v0 + tau * (a0 + tau * j / 2)) / x1
     return float(_s_at_u(arc, np.array([u]))[0])
@@ -336,6 +336,8 @@ def _axis_arc_row(model, arc, c, mode, t, barrier) -> np.ndarray | None:
     if x1[k] == 0.0:
         return None
     s = v / x1[k]
+    if not abs(s) < 1e100:  # s**3 of a float raises OverflowError (arrays give inf)
+        return None
     w = (acc - x2[k] * s * s) / x1[k]
     z = (arc.j - x3[k] * s**3 - 3 * x2[k] * s * w) / x1[k]
     dim, inf = model.dim, np.inf
@@ -362,6 +364,16 @@ def _axis_arc_row(model, arc, c, mode, t, barrier) -> np.ndarray | None:
     return np.array(row)
 
 
+def _minimize(f, lo: float, hi: float, xatol: float):
+    """scipy's bounded minimize_scalar on [lo, hi]. The margins minimized here are +inf
+    where their limit does not apply (an axis at x_k' = 0, no backward run over u);
+    the method's parabolic step is then inf - inf and it takes a golden-section step
+    instead, as it should; numpy's warning about that NaN is not for the user."""
+    with np.errstate(invalid="ignore", over="ignore"):
+        return optimize.minimize_scalar(f, bounds=(lo, hi), method="bounded",
+                                        options={"xatol": xatol})
+
+
 # ====================================================================== margins
 def _margins(model: SpanModel, arc: Segment, c: Control, mode: int, tau: np.ndarray,
              barrier: LandingSet | None, side: str = "right"):
@@ -371,7 +383,8 @@ def _margins(model: SpanModel, arc: Segment, c: Control, mode: int, tau: np.ndar
     shape (n, m) and is >= 0 while the arc is admissible.
     """
     u, s, w, z = _arc_state(arc, tau)
-    j, a, feed, x1, N = model.kinematics(u, s, w, z, side)
+    with np.errstate(invalid="ignore"):  # inf * 0 where s is infinite: NaN, a crossing
+        j, a, feed, x1, N = model.kinematics(u, s, w, z, side)
     if side == "right" and len(model.breaks) and arc.u_end > arc.u_start:
         # an arc that ends on a breakpoint is on the span before it up to its end (the
         # state past the breakpoint is judged by the control choice there, VSC2)
@@ -476,8 +489,7 @@ def scan(model: SpanModel, arc: Segment, tau_max: float, why: str, c: Control, m
     if not len(rows):
         # a minimum right at the end of the arc (the next arc starts past it)
         for col in np.nonzero((allm[-1] < allm[-2]) & (allm[-1] < 0.05))[0]:
-            res = optimize.minimize_scalar(lambda t, col=col: f(t, col), bounds=(tau[-2], tau[-1]),
-                                           method="bounded", options={"xatol": 1e-15 * tau_max})
+            res = _minimize(lambda t, col=col: f(t, col), tau[-2], tau[-1], 1e-15 * tau_max)
             if res.fun < 0:
                 cands.append((-1, int(col), tau[-2], float(res.x)))
     if len(inner) >= 1:
@@ -493,9 +505,8 @@ def scan(model: SpanModel, arc: Segment, tau_max: float, why: str, c: Control, m
             near[-1] |= into
         for r, col in zip(*np.nonzero(near), strict=True):
             k = r + 1
-            res = optimize.minimize_scalar(lambda t, col=col: f(t, col),
-                                           bounds=(tau[k - 1], tau[k + 1]),
-                                           method="bounded", options={"xatol": 1e-15 * tau_max})
+            res = _minimize(lambda t, col=col: f(t, col), tau[k - 1], tau[k + 1],
+                            1e-15 * tau_max)
             if res.fun < 0:
                 cands.append((-1, int(col), tau[k - 1], float(res.x)))
     low = float(np.min(m_tr)) if m_tr is not None else float("nan")
@@ -543,8 +554,7 @@ def _tracked(m: np.ndarray | None, tau: np.ndarray, k_end: int, f,
         return Event("tracked", 0.0, value=float(m[0]))
     for k in range(1, k_end):
         if m[k] <= m[k - 1] and m[k] < m[k + 1] and m[k] <= TRACK_SKIP:
-            res = optimize.minimize_scalar(f, bounds=(tau[k - 1], tau[k + 1]), method="bounded",
-                                           options={"xatol": 1e-15 * max(tau[-1], 1e-300)})
+            res = _minimize(f, tau[k - 1], tau[k + 1], 1e-15 * max(tau[-1], 1e-300))
             val, x = (res.fun - CROSS_TOL / 2, float(res.x))
             if val > m[k]:
                 val, x = m[k], tau[k]
@@ -795,8 +805,7 @@ def _touch_point(model: SpanModel, arcs: list[Segment], barrier: LandingSet | No
 
         val, x = m[k], tau[k]
         if hi > lo:
-            res = optimize.minimize_scalar(f, bounds=(lo, hi), method="bounded",
-                                           options={"xatol": 1e-14 * max(1.0, hi)})
+            res = _minimize(f, lo, hi, 1e-14 * max(1.0, hi))
             if res.fun < val:
                 val, x = res.fun, float(res.x)
         # VSC1: a non-control axis passes x_k' = 0 inside the arc, where its jerk
@@ -1134,16 +1143,13 @@ def _landing_backoff(model: SpanModel, traj: list[Segment], t_anchor: float, out
         a = arcs[i]
 
         def f(x, a=a):
-            # capped: +inf where no branch covers u would turn the minimizer's
-            # parabolic steps into inf - inf
             u1, s1, _, _ = _arc_state(a, np.array([x]))
-            return min(float((targets.s_at(u1) - s1)[0]) / model.s_scale, 1e3)
+            return float((targets.s_at(u1) - s1)[0]) / model.s_scale
 
         lo_x = pts[k - 1][1] if pts[k - 1][0] == i else 0.0
         hi_x = pts[k + 1][1] if pts[k + 1][0] == i else a.duration
         if hi_x > lo_x:
-            res = optimize.minimize_scalar(f, bounds=(lo_x, hi_x), method="bounded",
-                                           options={"xatol": 1e-15 * max(1.0, a.duration)})
+            res = _minimize(f, lo_x, hi_x, 1e-15 * max(1.0, a.duration))
             if res.fun < val:
                 val, x = float(res.fun), float(res.x)
         if o.kind == "violation" and i == len(arcs) - 1 and x >= arcs[i].duration * (1 - 1e-9):
