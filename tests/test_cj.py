@@ -274,6 +274,33 @@ def test_ellipse_arc_lands_on_the_backward_acceleration_arc():
     _collocation_check(plan)
 
 
+def test_bezier_s_curve_rides_the_constant_speed_jerk_arc():
+    # The cubic Bezier S-curve with jerk bounds only. x''' = 6 (P3 - 3 P2 + 3 P1 - P0)_x
+    # = 240 and y''' = -120 are constant, so u(t) = u0 + s* t with s* = (J / 240)^(1/3)
+    # is exactly a +Jx arc (x's jerk 240 s*^3 = J at z = 0; y's is half its bound): the
+    # optimum rides it between the turns (the collocation's structure +Jx, -Jx, -Jy,
+    # +Jx, -Jy, -Jx, +Jx). The quick depth's first back-off finds no touch of a limit;
+    # its latest viable point gave 0.510238 s (0.9 % over the optimum). The back-off
+    # onto that arc (its minimal-jerk run tangent to s = s*) is later, and the plan
+    # follows the arc as a ConstantSpeedArc, exact across u = 0.5 where x' and x''
+    # vanish together. References: s* in closed form, the symmetry of the problem
+    # under u -> 1 - u, and the collocation optimum
+    from feedplan.arcs import ConstantSpeedArc
+
+    path = fp.Bezier([[0, 0], [10, 0], [0, 10], [10, 10]])
+    plan = fp.plan(path, fp.Limits(jmax=1e4))
+    assert [s.control for s in plan.segments] == ["+Jx", "-Jx", "-Jy", "+Jx", "-Jy", "-Jx",
+                                                  "+Jx"]
+    ride = plan.segments[3]
+    assert isinstance(ride, ConstantSpeedArc)
+    assert ride.speed == pytest.approx((1e4 / 240.0) ** (1 / 3), rel=1e-12)
+    assert ride.u_start < 0.5 < ride.u_end
+    assert fp.verify(plan, period=1e-4).ok
+    u = np.linspace(0.01, 0.49, 49)
+    assert plan.u_dot(1 - u) == pytest.approx(plan.u_dot(u), rel=1e-6)
+    _collocation_check(plan)
+
+
 def test_search_option_is_checked():
     path = fp.Polynomial([[0, 10], [0, 0, 10]])
     with pytest.raises(fp.InvalidInputError, match="search must be one of"):

@@ -393,6 +393,39 @@ class SpeedArc(Segment):
         return d
 
 
+@dataclass(eq=False, repr=False)
+class ConstantSpeedArc(Segment):
+    """u(t) = u_start + speed tau, u-ddot = 0: a jerk arc of axis ``axis`` where its
+    x_k''' is constant (a cubic span) and speed = (J_k / |x_k'''|)^(1/3), so that the
+    axis jerk x_k''' speed^3 is its bound at z = 0 while every other axis stays within
+    its own (speed is the smallest such value). The same motion as an AxisMotionArc of
+    that axis, in the form that keeps its digits: where x_k' and x_k'' vanish together
+    (a cubic Bezier's inflection of x), x(u) = x_k(t) has a triple root and inverting
+    the axis cubic loses two thirds of them."""
+
+    speed: float = 0.0
+    axis: int = 0
+
+    kind: ClassVar[str] = "constant-speed"
+
+    @property
+    def constants(self) -> dict[str, Any]:
+        return {"speed": self.speed, "axis": self.axis}
+
+    def _state(self, tau: np.ndarray):
+        u = np.clip(self.u_start + self.speed * tau, self.u_start, self.u_end)
+        zero = np.zeros(u.shape)
+        return u, np.full(u.shape, self.speed), zero, zero.copy()
+
+    def _time(self, u: np.ndarray) -> np.ndarray:
+        return (u - self.u_start) / self.speed
+
+    def to_dict(self) -> dict[str, Any]:
+        d = super().to_dict()
+        d.update(speed=self.speed, axis=self.axis)
+        return d
+
+
 def speed_arc_state(path: Path, feed: float, u: np.ndarray):
     """(s, w, z) on the speed arc sigma(u) s = feed, at parameter values u."""
     d = path.derivatives(u)
@@ -409,6 +442,7 @@ def speed_arc_state(path: Path, feed: float, u: np.ndarray):
 SEGMENT_TYPES: dict[str, type[Segment]] = {
     "AxisMotionArc": AxisMotionArc,
     "SpeedArc": SpeedArc,
+    "ConstantSpeedArc": ConstantSpeedArc,
 }
 
 

@@ -69,6 +69,9 @@ class SpanModel:
         self.active_list = [bool(q) for q in self.active]
         bp = np.asarray(path.breakpoints, dtype=float)
         self.breaks = np.sort(bp[(bp > self.u_a) & (bp < self.u_b)])
+        # constant-speed jerk arcs exist where x_k''' is constant (cubic spans): see
+        # planners.cj.CSJ_LABEL
+        self.csj_arcs = self._cubic_spans(grid)
         self.crit = [self._zeros(k, grid, d1[:, k]) if self.active[k] else np.empty(0)
                      for k in range(self.dim)]
         length = path.arc_length(self.u_a, self.u_b)
@@ -97,6 +100,29 @@ class SpanModel:
                     roots.append(float(res.x))
         r = np.unique(np.round(np.array(roots, dtype=float), 14))
         return r[(r > self.u_a + 1e-13) & (r < self.u_b - 1e-13)]
+
+    def _cubic_spans(self, grid: np.ndarray) -> bool:
+        """Whether every active axis has x_k''' constant on each smooth piece of the span
+        and some axis has it non-zero (a cubic polynomial, Bezier or B-spline)."""
+        d3 = self.path.evaluate(grid, 3, "left")
+        edges = np.concatenate([[self.u_a], self.breaks, [self.u_b]])
+        piece = np.clip(np.searchsorted(edges, grid, side="left") - 1, 0, len(edges) - 2)
+        scale = float(np.max(np.abs(d3[:, self.active]))) if self.active.any() else 0.0
+        if scale == 0.0:
+            return False
+        for i in np.unique(piece):
+            vals = d3[piece == i][:, self.active]
+            if np.max(np.ptp(vals, axis=0)) > 1e-9 * scale:
+                return False
+        return True
+
+    def csj_speed(self, x3: np.ndarray) -> np.ndarray:
+        """s*(u) = min_k (J_k / |x_k'''|)^(1/3) over the active axes, from x''' (n, dim);
+        +inf where every x_k''' is zero."""
+        with np.errstate(divide="ignore"):
+            each = np.cbrt(self.J[None, :] / np.abs(x3))
+        each = np.where(self.active[None, :], each, np.inf)
+        return np.min(each, axis=1)
 
     def next_stop(self, u0: float, axis: int | None) -> tuple[float, str]:
         """The next u > u0 where an arc controlled by ``axis`` must end, and why."""
@@ -149,13 +175,17 @@ class SpanModel:
         return lo[rows, klo], klo, hi[rows, khi], khi
 
     def kinematics(self, u, s, w, z, side: str = "right"):
-        """Axis jerk j (n, dim), acceleration a (n, dim), feed (n,), slopes x1 (n, dim), N."""
+        """Axis jerk j (n, dim), acceleration a (n, dim), feed (n,), slopes x1 (n, dim), N.
+
+        A state at infinite u-dot (a quotient by x_k' = 0) gives NaN (inf * 0) quietly:
+        the callers read NaN as a crossing."""
         x1, x2, x3 = self.geometry(u, side)
         s2 = s[:, None]
         w2 = w[:, None]
-        N = x3 * s2**3 + 3 * x2 * s2 * w2
-        j = N + x1 * z[:, None]
-        a = x2 * s2**2 + x1 * w2
+        with np.errstate(invalid="ignore"):
+            N = x3 * s2**3 + 3 * x2 * s2 * w2
+            j = N + x1 * z[:, None]
+            a = x2 * s2**2 + x1 * w2
         feed = np.linalg.norm(x1, axis=1) * s
         return j, a, feed, x1, N
 

@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from ..arcs import AxisMotionArc, Segment, SpeedArc, State
+from ..arcs import AxisMotionArc, ConstantSpeedArc, Segment, SpeedArc, State
 from ..paths.base import Path
 
 
@@ -67,6 +67,9 @@ def unreverse(segments: list[Segment], path: Path, u_a: float, u_b: float) -> li
                                      x0=float(x[0]), v0=-float(v[0]), a0=float(a[0]), j=-seg.j))
         elif isinstance(seg, SpeedArc):
             out.append(SpeedArc(path, label, t0, t1, ua, ub, start, end, feed=seg.feed))
+        elif isinstance(seg, ConstantSpeedArc):
+            out.append(ConstantSpeedArc(path, label, t0, t1, ua, ub, start, end,
+                                        speed=seg.speed, axis=seg.axis))
         else:  # pragma: no cover
             raise TypeError(f"cannot reverse {type(seg).__name__}")
     return out

@@ -49,7 +49,7 @@ import numpy as np
 from scipy import optimize
 
 from .._roots import solve_scalar
-from ..arcs import AxisMotionArc, Segment, SpeedArc, State
+from ..arcs import AxisMotionArc, ConstantSpeedArc, Segment, SpeedArc, State
 from ..errors import InfeasibleError, InvalidInputError
 from ..limits import Limits, axis_name
 from ..paths.base import Path
@@ -177,6 +177,8 @@ def _s_at_u(arc: Segment, u: np.ndarray) -> np.ndarray:
     """s on ``arc`` at parameter values u: one monotone solve (time), no second inversion."""
     if isinstance(arc, SpeedArc):
         return arc.feed / arc.path.speed(u)
+    if isinstance(arc, ConstantSpeedArc):
+        return np.full(np.shape(u), arc.speed)
     tau = arc.time_at(u) - arc.t_start
     _, v, _ = arc.axis_motion(tau)
     x1 = arc.path.evaluate(u, 1)[:, arc.axis]
@@ -209,7 +211,8 @@ def _s_at_u_one(arc: Segment, u: float) -> float:
 def _label(model: SpanModel, c: Control) -> str:
     if c.kind == "V":
         return "V"
-    return f"{'+' if c.sign > 0 else '-'}{c.kind}{axis_name(c.axis)}"
+    kind = "J" if c.kind == "C" else c.kind  # a constant-speed arc is a jerk arc
+    return f"{'+' if c.sign > 0 else '-'}{kind}{axis_name(c.axis)}"
 
 
 def _poly_roots(coeffs: list[float]) -> np.ndarray:
@@ -230,6 +233,14 @@ def build_arc(model: SpanModel, c: Control, st: State, t0: float):
         L1 = float(path.arc_length_at(u_stop))
         tau = max((L1 - L0) / model.V, 0.0)
         arc = SpeedArc(path, "V", t0, t0 + tau, st.u, u_stop, st, st, feed=model.V)
+        return arc, tau, why
+    if c.kind == "C":  # on the constant-speed jerk arc (see CSJ_LABEL): to the next break
+        speed = float(model.csj_speed(path.evaluate(np.array([st.u]), 3))[0])
+        u_stop, why = model.next_stop(st.u, None)
+        tau = max((u_stop - st.u) / speed, 0.0)
+        arc = ConstantSpeedArc(path, _label(model, c), t0, t0 + tau, st.u, u_stop,
+                               State(st.u, speed, 0.0), State(u_stop, speed, 0.0),
+                               speed=speed, axis=c.axis)
         return arc, tau, why
     k = c.axis
     d = path.derivatives(st.u)
@@ -289,6 +300,9 @@ def cut(arc: Segment, tau_lo: float, tau_hi: float) -> Segment:
         return AxisMotionArc(arc.path, arc.control, t0, t1, st_lo.u, st_hi.u, st_lo, st_hi,
                              axis=arc.axis, x0=float(x[0]), v0=float(v[0]), a0=float(a[0]),
                              j=arc.j)
+    if isinstance(arc, ConstantSpeedArc):
+        return ConstantSpeedArc(arc.path, arc.control, t0, t1, st_lo.u, st_hi.u, st_lo,
+                                st_hi, speed=arc.speed, axis=arc.axis)
     return SpeedArc(arc.path, arc.control, t0, t1, st_lo.u, st_hi.u, st_lo, st_hi,
                     feed=arc.feed)
 
@@ -306,16 +320,16 @@ def _brentq(f, a: float, b: float, xtol: float) -> float:
 
 
 def _margin_row(model: SpanModel, arc: Segment, c: Control, mode: int, t: float,
-                barrier: LandingSet | None) -> np.ndarray:
+                barrier: LandingSet | None, csj: bool = False) -> np.ndarray:
     """Every margin of :func:`_margins` (switch columns, then violation columns) at the
     one local time ``t``: what the root finders on an arc evaluate, a few hundred times
     per plan. A jerk or acceleration arc inside its range is evaluated in floats (the
     same formulas, a tenth of the cost of the array path); its start, its end and
     passage arcs take the array path, which handles them."""
-    row = _axis_arc_row(model, arc, c, mode, t, barrier)
+    row = None if csj else _axis_arc_row(model, arc, c, mode, t, barrier)
     if row is not None:
         return row
-    sw, vi, _, _ = _margins(model, arc, c, mode, np.array([t]), barrier)
+    sw, vi, _, _ = _margins(model, arc, c, mode, np.array([t]), barrier, csj=csj)
     return np.hstack([sw, vi])[0]
 
 
@@ -376,15 +390,16 @@ def _minimize(f, lo: float, hi: float, xatol: float):
 
 # ====================================================================== margins
 def _margins(model: SpanModel, arc: Segment, c: Control, mode: int, tau: np.ndarray,
-             barrier: LandingSet | None, side: str = "right"):
+             barrier: LandingSet | None, side: str = "right", csj: bool = False):
     """Normalized switch and violation margins along ``arc`` at local times ``tau``.
 
     Returns (switch, viol, labels_switch, labels_viol, states); each margin array has
-    shape (n, m) and is >= 0 while the arc is admissible.
+    shape (n, m) and is >= 0 while the arc is admissible. With ``csj`` the last
+    violation column is the margin to the constant-speed jerk arcs (:data:`CSJ_LABEL`),
+    which is no limit: it is only ever tracked.
     """
     u, s, w, z = _arc_state(arc, tau)
-    with np.errstate(invalid="ignore"):  # inf * 0 where s is infinite: NaN, a crossing
-        j, a, feed, x1, N = model.kinematics(u, s, w, z, side)
+    j, a, feed, x1, N = model.kinematics(u, s, w, z, side)
     if side == "right" and len(model.breaks) and arc.u_end > arc.u_start:
         # an arc that ends on a breakpoint is on the span before it up to its end (the
         # state past the breakpoint is judged by the control choice there, VSC2)
@@ -401,7 +416,7 @@ def _margins(model: SpanModel, arc: Segment, c: Control, mode: int, tau: np.ndar
     sw_m, vi_m = (up, lo) if mode > 0 else (lo, up)
     sw_m = np.where(sg != 0, sw_m, np.inf)
     keep = model.active.copy()
-    if c.kind == "J":
+    if c.kind in ("J", "C"):
         keep[c.axis] = False
     sw_m = np.where(keep[None, :], sw_m, np.inf)
     vi_m = np.where(keep[None, :], vi_m, np.inf)
@@ -423,6 +438,10 @@ def _margins(model: SpanModel, arc: Segment, c: Control, mode: int, tau: np.ndar
         bm = (barrier.s_at(u) - s) / model.s_scale
         viol.append(bm[:, None])
         vlabels.append("backward trajectory")
+    if csj:
+        star = model.csj_speed(model.geometry(u, side)[2])
+        viol.append(((star - s) / star)[:, None])
+        vlabels.append(CSJ_LABEL)
     return sw_m, np.hstack(viol), vlabels, (u, s, w, z)
 
 
@@ -456,7 +475,8 @@ def scan(model: SpanModel, arc: Segment, tau_max: float, why: str, c: Control, m
         tau[-1] = tau_max * (1 - 1e-9)
     if _starts_on_passage(model, arc):  # z is 0/0 there: start the grid just inside
         tau[0] = tau_max * 1e-4
-    sw, vi, vlabels, _ = _margins(model, arc, c, mode, tau, barrier)
+    csj = track is not None and CSJ_LABEL in track
+    sw, vi, vlabels, _ = _margins(model, arc, c, mode, tau, barrier, csj=csj)
     allm = np.nan_to_num(np.hstack([sw, vi]), nan=-1.0)
     tcs = [sw.shape[1] + vlabels.index(lb) for lb in (track or ()) if lb in vlabels]
     m_tr = None
@@ -465,11 +485,11 @@ def scan(model: SpanModel, arc: Segment, tau_max: float, why: str, c: Control, m
         allm[:, tcs] = np.inf
 
     def f_tr(t):
-        row = _margin_row(model, arc, c, mode, t, barrier)
+        row = _margin_row(model, arc, c, mode, t, barrier, csj)
         return float(np.nan_to_num(row[tcs], nan=-1.0).min()) + CROSS_TOL / 2
 
     def f(t, col):
-        m = _margin_row(model, arc, c, mode, t, barrier)[col]
+        m = _margin_row(model, arc, c, mode, t, barrier, csj)[col]
         return -1.0 if np.isnan(m) else m + CROSS_TOL / 2
 
     bad = allm < -CROSS_TOL
@@ -649,7 +669,24 @@ def decide(model: SpanModel, st: State, mode: int, side: str = "right",
         k = c.axis
         sg = 1 if x1[k] > 0 else -1
         c = Control("J", k, mode * sg)
+        if model.csj_arcs and _on_csj(model, st, x3, c, z):
+            c = Control("C", k, c.sign)
     return c
+
+
+def _on_csj(model: SpanModel, st: State, x3: np.ndarray, c: Control, z: float) -> bool:
+    """Whether the jerk arc ``c`` chosen at ``st`` (with u-jerk z) is the constant-speed
+    jerk arc of its axis: u-dot on s*(u), u-ddot and z zero to round-off, and the axis
+    the one of s* holding its bound with the sign of x_k'''."""
+    star = float(model.csj_speed(x3[None, :])[0])
+    if not np.isfinite(star) or abs(st.s - star) > 1e-9 * star:
+        return False
+    t2 = model.t_scale**2
+    if abs(st.w) > 1e-9 * star / model.t_scale or abs(z) > 1e-7 * star / t2:
+        return False
+    k = c.axis
+    own = float(np.cbrt(model.J[k] / abs(x3[k]))) if x3[k] != 0 else np.inf
+    return own <= star * (1 + 1e-12) and (1 if x3[k] > 0 else -1) == c.sign
 
 
 # ====================================================================== runs
@@ -825,6 +862,8 @@ def _touch_point(model: SpanModel, arcs: list[Segment], barrier: LandingSet | No
 def _control_of(arc: Segment) -> Control:
     if isinstance(arc, SpeedArc):
         return Control("V")
+    if isinstance(arc, ConstantSpeedArc):
+        return Control("C", arc.axis, 1 if arc.control[0] == "+" else -1)
     kind = arc.control[1]
     return Control(kind, arc.axis, 1 if arc.control[0] == "+" else -1)
 
@@ -975,11 +1014,21 @@ def _passage_admissible(model: SpanModel, a: AxisMotionArc, barrier: LandingSet 
     return ev.kind == "passage" and ev.tau >= end
 
 
-_MARGIN_LABELS = ("VLS1", "VLS2", "VLS3", "VSC2", "backward")
+_MARGIN_LABELS = ("VLS1", "VLS2", "VLS3", "VSC2", "backward", "CSJ")
+
+#: the curve s = s*(u) = min_k (J_k / |x_k'''(u)|)^(1/3) of the constant-speed jerk
+#: arcs: where x_k''' is constant (a cubic span), u(t) = u0 + s* t with u-ddot = 0 is
+#: exactly a jerk arc of the axis with the smallest s*, which holds its bound at z = 0.
+#: A minimal-jerk back-off run that reaches its largest speed on that curve (tangent to
+#: it, u-ddot = 0) can go on along that arc; the optimum rides such arcs (the cubic
+#: Bezier S-curve between its turns). Tracked like a limit in the back-off search,
+#: never a limit itself.
+CSJ_LABEL = "CSJ (constant-speed jerk arc)"
 
 
 def _touch_backoff(model, traj, out, barrier, t_anchor: float | None = None,
-                   thorough: bool = False, min_q: float = -np.inf):
+                   thorough: bool = False, min_q: float = -np.inf,
+                   first: tuple[str, ...] | None = None):
     """Step 2.3 as a continuous root: the latest P whose minimal-jerk run just touches
     a limit. phi(t_P) = the first local minimum near the limit of the tracked margins
     along the run from P, relaxed on them (negative when the run crosses one); P solves
@@ -992,7 +1041,7 @@ def _touch_backoff(model, traj, out, barrier, t_anchor: float | None = None,
     # a quick search on the arc starts first; a thorough one (a sample of the current
     # run, and the edge of phi's domain) only when that finds nothing
     for deep in ((False, True) if thorough else (False,)):
-        labels = (out.reason,)
+        labels = first or (out.reason,)
         for _ in range(4):  # the binding limit may be another one than the first crossed
             if not all(lb.startswith(_MARGIN_LABELS) for lb in labels):
                 break
@@ -1043,6 +1092,9 @@ def _touch_root(model, traj, out, barrier, labels, t_anchor):
     if t_anchor is not None and t_anchor < t_end:
         cands |= set(np.linspace(t_anchor, t_end, 13)[1:-1].tolist())
     cands |= _before_passages(model, traj, t_end)
+    for a in traj:  # a constant-speed jerk arc is left anywhere along it (see CSJ_LABEL)
+        if isinstance(a, ConstantSpeedArc) and a.t_start < t_end:
+            cands |= set(np.linspace(a.t_start, min(a.t_end, t_end), 13)[1:-1].tolist())
     later_t, later_v = t_end, value(t_end)
     for t in sorted(cands, reverse=True):
         v = value(t)
@@ -1248,7 +1300,7 @@ def _accept_touch(model, traj, barrier, labels, t_star, arcs, o):
     if VSC2_LABEL in labels and _on_break(model, last.end.u):
         return head, arcs, VSC2_LABEL  # the run reached the breakpoint on VSC2
     _, vi, vlabels, _ = _margins(model, last, _control_of(last), -1, np.array([last.duration]),
-                                 barrier)
+                                 barrier, csj=CSJ_LABEL in labels)
     touched = min((lb for lb in labels if lb in vlabels), key=lambda lb: vi[0, vlabels.index(lb)])
     if touched == "backward trajectory":
         # a landing must be tangent: the trajectories share u-ddot there as well (a
@@ -1261,7 +1313,24 @@ def _accept_touch(model, traj, barrier, labels, t_star, arcs, o):
         w_b = float(seg.state(seg.time_at(q.u))[2][0])
         if abs(w_b - q.w) > 1e-6 * (abs(w_b) + model.s_scale**2):
             return None
+    if touched == CSJ_LABEL:
+        arcs = arcs[:-1] + [_at_top_speed(arcs[-1])]
     return head, arcs, touched
+
+
+def _at_top_speed(arc: Segment) -> Segment:
+    """``arc`` cut where its u-ddot is zero, if that is just before its end: a touch of
+    the constant-speed jerk arcs is located as a minimum of the margin to them, whose
+    place is known only to the square root of round-off (u-ddot there ~1e-7 of its
+    scale), and the arc that goes on from the touch must start on the curve itself."""
+    w_end = arc.end.w
+    if not w_end < 0 or arc.duration <= 0:
+        return arc
+    w_of = lambda x: float(_arc_state(arc, np.array([x]))[2][0])  # noqa: E731
+    lo = arc.duration * (1 - 1e-5)
+    if not w_of(lo) > 0:
+        return arc
+    return cut(arc, 0.0, _brentq(w_of, lo, arc.duration, xtol=1e-16 * max(1.0, arc.duration)))
 
 
 class _Undefined(Exception):
@@ -1326,6 +1395,7 @@ def _greedy_pass(model: SpanModel, barrier: LandingSet | None,
     st, t = State(model.u_a, 0.0, 0.0), 0.0
     last_q = -np.inf
     first_c: Control | None = None
+    retry = None  # the last back-off onto a touch: (trajectory, crossing, run start, progress)
     for _ in range(MAX_BACKOFFS):
         arcs, out = run(model, st, t, +1, barrier, first=first_c)
         free = first_c is None  # the run took the greedy control itself (not a passage's)
@@ -1335,6 +1405,16 @@ def _greedy_pass(model: SpanModel, barrier: LandingSet | None,
             branches.append((list(traj), len(arcs)))
         if out.kind == "end":
             return traj, "end"
+        if out.kind == "stall" and retry is not None and model.csj_arcs:
+            # the touch led into a dead end: on a cubic span the back-off may instead
+            # reach the constant-speed jerk arc and go on along it (see CSJ_LABEL)
+            csj = _csj_backoff(model, *retry, None, -np.inf)
+            retry = None
+            if csj is not None:
+                traj = csj[0] + csj[1]
+                st, t = traj[-1].end, traj[-1].t_end
+                last_q = st.u
+                continue
         if out.kind == "stall":
             raise InfeasibleError(
                 f"FP_CJ cannot resolve this case: after the back-off to u = {st.u:.6g} even the "
@@ -1368,6 +1448,7 @@ def _greedy_pass(model: SpanModel, barrier: LandingSet | None,
             last_q = st.u
             continue
         first_c = None
+        retry = (traj, out, barrier, t, progress) if touch is not None else None
         if touch is not None:
             head, q_arcs, touched = touch
             traj = head + q_arcs
@@ -1381,6 +1462,12 @@ def _greedy_pass(model: SpanModel, barrier: LandingSet | None,
         if fallbacks is not None:
             fallbacks.append(P.u)
         minus, out_m = run(model, P, t_lo, -1, barrier)
+        csj = _csj_backoff(model, traj, out, barrier, t, progress, minus, t_lo)
+        if csj is not None:
+            traj = csj[0] + csj[1]
+            st, t = traj[-1].end, traj[-1].t_end
+            last_q = st.u
+            continue
         _, Phi = _truncate(traj, t_hi)
         _, out_hi = run(model, Phi, t_hi, -1, barrier)
         if out_m.kind == "violation":
@@ -1422,6 +1509,30 @@ def _greedy_pass(model: SpanModel, barrier: LandingSet | None,
         st, t = end, traj[-1].t_end
         last_q = st.u
     raise InfeasibleError(f"FP_CJ: more than {MAX_BACKOFFS} back-offs", step="forward pass")
+
+
+def _csj_backoff(model: SpanModel, traj, out: Outcome, barrier, t_anchor: float,
+                 progress: float, minus: list[Segment] | None, t_lo: float):
+    """A P later than ``t_lo`` whose minimal-jerk run reaches the constant-speed jerk
+    arc tangentially (see CSJ_LABEL), from where the maximal-jerk run goes on along it;
+    or None. Searched only on cubic spans, on a sample of the current run: where no
+    touch of a limit is found (t_lo the latest viable point, and only when the run from
+    it, ``minus``, comes near that arc: u-dot above 0.8 s* somewhere), and where the
+    touch found led into a dead end (``minus`` None)."""
+    if not model.csj_arcs or (minus is not None and not minus):
+        return None
+    if minus is not None:
+        ends = [a.end for a in minus]
+        x3 = model.path.evaluate(np.array([q.u for q in ends]), 3)
+        if not np.max(np.array([q.s for q in ends]) / model.csj_speed(x3)) >= 0.8:
+            return None
+    got = _touch_backoff(model, traj, out, barrier, t_anchor, True, progress,
+                         first=(CSJ_LABEL,))
+    if got is None or got[2] != CSJ_LABEL or _end_time(got[0]) <= t_lo:
+        return None
+    if got[0] and isinstance(got[0][-1], ConstantSpeedArc):
+        return None  # a P on that arc itself would only come back to it
+    return got
 
 
 def _on_barrier(barrier: LandingSet | None, st: State) -> bool:
