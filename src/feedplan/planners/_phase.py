@@ -104,9 +104,10 @@ class SpanModel:
     def _cubic_spans(self, grid: np.ndarray) -> bool:
         """Whether every active axis has x_k''' constant on each smooth piece of the span
         and some axis has it non-zero (a cubic polynomial, Bezier or B-spline)."""
-        d3 = self.path.evaluate(grid, 3, "left")
+        inner = grid[1:-1]  # the span's own pieces (a joint's other side is not)
+        d3 = self.path.evaluate(inner, 3, "right")
         edges = np.concatenate([[self.u_a], self.breaks, [self.u_b]])
-        piece = np.clip(np.searchsorted(edges, grid, side="left") - 1, 0, len(edges) - 2)
+        piece = np.clip(np.searchsorted(edges, inner, side="right") - 1, 0, len(edges) - 2)
         scale = float(np.max(np.abs(d3[:, self.active]))) if self.active.any() else 0.0
         if scale == 0.0:
             return False

@@ -440,7 +440,8 @@ def _margins(model: SpanModel, arc: Segment, c: Control, mode: int, tau: np.ndar
         vlabels.append("backward trajectory")
     if csj:
         star = model.csj_speed(model.geometry(u, side)[2])
-        viol.append(((star - s) / star)[:, None])
+        with np.errstate(invalid="ignore"):  # no such arc (every x_k''' = 0): no margin
+            viol.append(np.where(np.isfinite(star), (star - s) / star, np.inf)[:, None])
         vlabels.append(CSJ_LABEL)
     return sw_m, np.hstack(viol), vlabels, (u, s, w, z)
 
