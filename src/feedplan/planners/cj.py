@@ -1314,9 +1314,37 @@ def _accept_touch(model, traj, barrier, labels, t_star, arcs, o):
         w_b = float(seg.state(seg.time_at(q.u))[2][0])
         if abs(w_b - q.w) > 1e-6 * (abs(w_b) + model.s_scale**2):
             return None
+        arcs = arcs[:-1] + [_tangent_landing(model, arcs[-1], branch)]
     if touched == CSJ_LABEL:
         arcs = arcs[:-1] + [_at_top_speed(arcs[-1])]
     return head, arcs, touched
+
+
+def _tangent_landing(model: SpanModel, arc: Segment, branch: Branch) -> Segment:
+    """``arc`` (the last of a run that lands on ``branch``) cut where its u-dot slope
+    ds/du = w/s equals the branch's: the landing is the minimum of the margin to the
+    branch, whose place is known only to the square root of round-off (u-ddot there
+    differed from the branch's by up to 2e-6 of its scale), while the slope difference
+    has a simple zero there. The arc is rebuilt from its start (the same closed form)
+    so that the zero may lie a little past the located minimum."""
+    if not isinstance(arc, AxisMotionArc) or arc.duration <= 0:
+        return arc
+    full, tau_max, _ = build_arc(model, _control_of(arc), arc.start, arc.t_start)
+
+    def slope_gap(x: float) -> float:
+        u, s, w, _ = (float(q[0]) for q in _arc_state(full, np.array([x])))
+        seg = branch.run.arc_at(u)
+        if seg is None:
+            return float("nan")
+        _, s_b, w_b, _ = (float(q[0]) for q in seg.state(seg.time_at(u)))
+        return w / s - w_b / s_b
+
+    d = 1e-4 * arc.duration
+    lo, hi = arc.duration - d, min(arc.duration + d, tau_max)
+    g_lo, g_hi = slope_gap(lo), slope_gap(hi)
+    if not (np.isfinite(g_lo) and np.isfinite(g_hi)) or g_lo * g_hi > 0 or hi <= lo:
+        return arc
+    return cut(full, 0.0, _brentq(slope_gap, lo, hi, xtol=1e-16 * max(1.0, hi)))
 
 
 def _at_top_speed(arc: Segment) -> Segment:
