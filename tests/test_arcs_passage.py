@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 import feedplan as fp
-from feedplan.arcs import AxisMotionArc, State
+from feedplan.arcs import AxisMotionArc, State, segment_from_dict
 
 PATH = fp.Polynomial([[0, 10], [0, 100, -400, 300]])  # y' = 0 at u0 = (8 - sqrt 28)/18
 U0 = (8 - np.sqrt(28)) / 18
@@ -87,3 +87,48 @@ def test_time_at_near_the_passage_inverts_state(passage_arc):
     t = TS * (1 - np.array([1e-2, 1e-4, 1e-6, 1e-8]))
     u = arc.state(t)[0]
     assert arc.time_at(u) == pytest.approx(t, abs=1e-13)
+
+
+def test_passage_arc_across_knots_is_continuous():
+    # found replaying the large profile's B-spline dead ends: a -Jy arc of a 3-axis
+    # cubic B-spline runs from u = 0.3817 across the knots 0.5 and 0.75 to a passage of
+    # y at 0.7957. Its differences about the passage integrate y' by a Gauss-Legendre
+    # rule, exact on one polynomial piece only: beyond the knot 0.75 they were wrong by
+    # 8e-6 in u, and u(t) jumped where they took over from the direct solve (0.25 of
+    # the arc from the passage, u = 0.692); verify saw accelerations 58 x their bounds.
+    # Reference: u-dot from the closed form against the finite differences of u(t)
+    path = fp.BSpline([
+        [4.044546797021887, 5.0, 12.883551015154747],
+        [-15.433482802564967, -11.497340715586802, -1.1463540319327077],
+        [-8.184739431461661, -1.4973407155868017, 13.173374532124804],
+        [2.6914476600127166, 0.5026692844131984, 3.2591383635197175],
+        [15.880760412064712, 11.378856375887576, 22.171558799434795],
+        [32.12470840849647, 9.298541038964625, 38.3556933556827],
+        [35.136389814021676, -7.198799676622176, 34.984493025363406],
+    ], 3)
+    arc = segment_from_dict(path, {'type': 'AxisMotionArc',
+                             'control': '-Jy',
+                             't_start': 1.0304202823928235,
+                             't_end': 1.419791148550864,
+                             'u_start': 0.38171924304793664,
+                             'u_end': 0.7957315038081,
+                             'start': [0.38171924304793664, 1.3132229642358455, 9.5714537126827],
+                             'end': [0.7957315038081, 0.7639905192345249, -1.1615316998860838],
+                             'constants': {'axis': 1,
+                                           'x0': -0.456672572683702,
+                                           'v0': 24.620380013024075,
+                                           'a0': 138.77589181674435,
+                                           'j': -1037.6075415066805,
+                                           'C1': -70351.33210208098,
+                                           'C2': 3.6636800075085296},
+                             'axis': 1,
+                             'x0': -0.456672572683702,
+                             'v0': 24.620380013024075,
+                             'a0': 138.77589181674435,
+                             'j': -1037.6075415066805})
+    assert arc._passages(), "the arc ends on a passage of y"
+    t = np.linspace(arc.t_start + 1e-6, arc.t_end - 1e-4, 20001)
+    u, s, _, _ = arc.state(t)
+    fd = np.diff(u) / np.diff(t)
+    mid = 0.5 * (s[:-1] + s[1:])
+    assert np.max(np.abs(fd - mid) / mid) < 1e-6

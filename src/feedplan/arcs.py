@@ -197,6 +197,17 @@ class AxisMotionArc(Segment):
         self.__dict__["_passage_cache"] = out
         return out
 
+    def _same_piece(self, u: np.ndarray, u_e: float) -> np.ndarray:
+        """Where no breakpoint of the path lies strictly between u and u_e: the
+        differences about a passage integrate x_k' by a Gauss-Legendre rule, exact on one
+        polynomial piece only (an arc may cross knots on its way to a passage; past one,
+        the direct solve is well conditioned, the passage being that far away)."""
+        bp = np.asarray(self.path.breakpoints, dtype=float)
+        if not bp.size:
+            return np.ones(u.shape, dtype=bool)
+        lo, hi = np.minimum(u, u_e), np.maximum(u, u_e)
+        return ~np.any((bp[None, :] > lo[:, None]) & (bp[None, :] < hi[:, None]), axis=1)
+
     def _x_minus(self, u_e: float, du: np.ndarray) -> np.ndarray:
         """x_k(u_e + du) - x_k(u_e) without cancellation: Gauss-Legendre on x_k'."""
         return du * self._gl(1, np.ones_like(_GL_NODES), u_e, du)
@@ -216,7 +227,7 @@ class AxisMotionArc(Segment):
         # both differences are taken from the passage itself
         lo_u, hi_u = min(self.u_start, self.u_end), max(self.u_start, self.u_end)
         for u_e, tau_e, v_e, a_e, u_other in self._passages():
-            near = np.abs(u - u_e) <= 0.25 * span
+            near = (np.abs(u - u_e) <= 0.25 * span) & self._same_piece(u, u_e)
             if not near.any():
                 continue
             if want == "u":
@@ -302,7 +313,7 @@ class AxisMotionArc(Segment):
         sig = _GL_NODES
         slope = None
         for u_e, tau_e, v_e, a_e, u_other in self._passages():
-            near = np.abs(u - u_e) <= 0.05 * span
+            near = (np.abs(u - u_e) <= 0.05 * span) & self._same_piece(u, u_e)
             if not near.any():
                 continue
             if slope is None:
