@@ -1330,6 +1330,10 @@ def _tangent_landing(model: SpanModel, arc: Segment, branch: Branch) -> Segment:
     if not isinstance(arc, AxisMotionArc) or arc.duration <= 0:
         return arc
     full, tau_max, _ = build_arc(model, _control_of(arc), arc.start, arc.t_start)
+    same = all(abs(p - q) <= 1e-12 * (abs(q) + 1e-300) for p, q in
+               ((full.v0, arc.v0), (full.a0, arc.a0), (full.j, arc.j)))
+    if not (isinstance(full, AxisMotionArc) and same and full.x0 == arc.x0):
+        return arc  # an arc not of build_arc's making (a passage arc): left as it is
 
     def slope_gap(x: float) -> float:
         u, s, w, _ = (float(q[0]) for q in _arc_state(full, np.array([x])))
