@@ -152,13 +152,17 @@ class AxisMotionArc(Segment):
             c["C0"] = self.v0**2 - 2 * self.a0 * self.x0  # (x' s)^2 = 2 A x + C0
         return c
 
+    def motion_at(self, t: float) -> tuple[float, float, float]:
+        """Axis position, velocity and acceleration at one local time, as floats."""
+        return (self.x0 + t * (self.v0 + t * (self.a0 / 2 + t * self.j / 6)),
+                self.v0 + t * (self.a0 + t * self.j / 2),
+                self.a0 + t * self.j)
+
     def axis_motion(self, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Axis position, velocity and acceleration at local times tau."""
         if isinstance(tau, np.ndarray) and tau.shape == (1,):  # root solves: in floats
-            t = float(tau[0])
-            return (np.array([self.x0 + t * (self.v0 + t * (self.a0 / 2 + t * self.j / 6))]),
-                    np.array([self.v0 + t * (self.a0 + t * self.j / 2)]),
-                    np.array([self.a0 + t * self.j]))
+            x, v, a = self.motion_at(float(tau[0]))
+            return np.array([x]), np.array([v]), np.array([a])
         x = self.x0 + tau * (self.v0 + tau * (self.a0 / 2 + tau * self.j / 6))
         v = self.v0 + tau * (self.a0 + tau * self.j / 2)
         a = self.a0 + tau * self.j

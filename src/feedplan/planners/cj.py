@@ -197,13 +197,12 @@ def _s_at_u_one(arc: Segment, u: float) -> float:
             and not arc._passages()):
         k = arc.axis
         x = arc.path._evaluate_axis(u, 0, "right", k)
-        x0, v0, a0, j = arc.x0, arc.v0, arc.a0, arc.j
-        tau = solve_scalar(lambda t: x0 + t * (v0 + t * (a0 / 2 + t * j / 6)),
-                           lambda t: v0 + t * (a0 + t * j / 2), x, 0.0, arc.duration)
+        tau = solve_scalar(lambda t: arc.motion_at(t)[0], lambda t: arc.motion_at(t)[1], x,
+                           0.0, arc.duration)
         tau = (arc.t_start + min(max(tau, 0.0), arc.duration)) - arc.t_start  # as time_at
         x1 = arc.path._evaluate_axis(u, 1, "right", k)
         if x1 != 0.0:
-            return (v0 + tau * (a0 + tau * j / 2)) / x1
+            return arc.motion_at(tau)[1] / x1
     return float(_s_at_u(arc, np.array([u]))[0])
 
 
@@ -339,9 +338,7 @@ def _axis_arc_row(model, arc, c, mode, t, barrier) -> np.ndarray | None:
     if type(arc) is not AxisMotionArc or not t > 0.0 or arc._passages():
         return None
     k = arc.axis
-    x = arc.x0 + t * (arc.v0 + t * (arc.a0 / 2 + t * arc.j / 6))
-    v = arc.v0 + t * (arc.a0 + t * arc.j / 2)
-    acc = arc.a0 + t * arc.j
+    x, v, acc = arc.motion_at(t)
     u = float(arc._u_of_x(np.array([x]))[0])
     if not u < arc.u_end:
         return None
@@ -359,7 +356,7 @@ def _axis_arc_row(model, arc, c, mode, t, barrier) -> np.ndarray | None:
     sw_m, vi_m, am = [inf] * dim, [inf] * dim, []
     for i in range(dim):
         j = x3[i] * s**3 + 3 * x2[i] * s * w + x1[i] * z
-        if model.active_list[i] and not (c.kind == "J" and i == c.axis):
+        if model.active_list[i] and not (c.kind in ("J", "C") and i == c.axis):  # as _margins
             sg = (1.0 if x1[i] > 0 else -1.0) if abs(x1[i]) > eps else 0.0
             if sg != 0.0:
                 up, lo = (J[i] - sg * j) / J[i], (J[i] + sg * j) / J[i]
