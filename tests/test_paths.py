@@ -473,3 +473,39 @@ def test_regression_long_nurbs_arc_length_terminates_and_is_accurate():
     nodes = (0.5 * (a + b))[:, None] + 0.5 * (b - a)[:, None] * x
     ref = np.sum(0.5 * (b - a) * (path.speed(nodes.ravel()).reshape(nodes.shape) @ wt))
     assert abs(path.length - ref) <= 1e-10 * ref
+
+
+def _fast_paths():
+    rng = np.random.default_rng(7)
+    pts, knots = _random_spline(rng, n=9, degree=3)
+    from feedplan.planners._reverse import ReversedPath
+
+    poly = Polynomial([[0, 10, 0.5], [0, 100, -400, 300], [1, -2, 3, -4, 5]])
+    bs = BSpline(pts, 3, knots)
+    return [poly, bs, BSpline(pts, 2), ReversedPath(poly, 0.2, 0.9), ReversedPath(bs, 0.0, 1.0),
+            BSpline(pts, 3, knots, weights=rng.uniform(0.5, 2.0, len(pts))),
+            Bezier(rng.normal(size=(6, 3)) * 10), Bezier([[0, 0], [10, 0], [0, 10], [10, 10]])]
+
+
+@pytest.mark.parametrize("index", range(8))
+def test_fast_evaluation_forms_equal_the_array_form_bit_for_bit(index):
+    # reference: the array evaluation (_evaluate of all axes, one order at a time); the
+    # planner's one-axis, one-point and all-orders forms must round exactly as it does,
+    # or its greedy search (sensitive to the last digits) would plan differently
+    path = _fast_paths()[index]
+    u = np.concatenate([np.sort(RNG.random(40)), path.breakpoints, [0.0, 1.0]])
+    u = u[(u >= getattr(path, "u_a", 0.0)) & (u <= getattr(path, "u_b", 1.0))]
+    for side in ("left", "right"):
+        full = np.stack([path._evaluate(u, k, side) for k in range(4)])
+        assert np.array_equal(path._derivatives(u, side), full)
+        for i, x in enumerate(u.tolist()):
+            one = np.stack([path._evaluate(np.array([x]), k, side)[0] for k in range(4)])
+            assert np.array_equal(np.array(path._derivatives_at(x, side)), one)
+            assert np.array_equal(path._derivatives(np.array([x]), side)[:, 0], one)
+            assert np.array_equal(one, full[:, i])
+            for order in range(4):
+                for k in range(path.dim):
+                    assert path._evaluate_axis(x, order, side, k) == one[order, k]
+        for order in range(4):
+            for k in range(path.dim):
+                assert np.array_equal(path._evaluate_axes(u, order, side, k), full[order][:, k])

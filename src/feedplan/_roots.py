@@ -41,7 +41,8 @@ def solve_monotone(
     increasing = fhi >= flo
     with np.errstate(divide="ignore", invalid="ignore"):
         frac = np.where(fhi != flo, -flo / (fhi - flo), 0.5)
-    x = lo + (hi - lo) * np.clip(np.nan_to_num(frac, nan=0.5), 0.0, 1.0)
+    frac[np.isnan(frac)] = 0.5  # (+-inf are clipped to the bracket's ends below)
+    x = lo + (hi - lo) * np.clip(frac, 0.0, 1.0)
     x = np.where(flo == 0, lo, np.where(fhi == 0, hi, x))
     idx = np.nonzero((flo != 0) & (fhi != 0))[0]
     with np.errstate(divide="ignore", invalid="ignore"):

@@ -265,10 +265,10 @@ class AxisMotionArc(Segment):
                                           max(self.u_start, self.u_end))])
         lo = np.full(x.shape, min(self.u_start, self.u_end))
         hi = np.full(x.shape, max(self.u_start, self.u_end))
-        ev = self.path._evaluate  # inputs are already clipped to the segment's u-range
+        ev = self.path._evaluate_axes  # inputs are already clipped to the segment's u-range
         return solve_monotone(
-            lambda u: ev(u, 0, "right")[:, k],
-            lambda u: ev(u, 1, "right")[:, k],
+            lambda u: ev(u, 0, "right", k),
+            lambda u: ev(u, 1, "right", k),
             x, lo, hi,
         )
 
@@ -297,6 +297,8 @@ class AxisMotionArc(Segment):
         """int_0^1 weight(sigma) x_k^(order)(u_e + sigma du) d sigma (Gauss-Legendre)."""
         lo, hi = min(self.u_start, self.u_end), max(self.u_start, self.u_end)
         nodes = np.clip((u_e + np.outer(du, _GL_NODES)).ravel(), lo, hi)
+        # (all axes, then the column: the matrix product's last digits depend on its
+        # operand's memory, and the plans' digits on them)
         vals = self.path._evaluate(nodes, order, "right")[:, self.axis]
         return vals.reshape(du.size, _GL_NODES.size) @ (_GL_WEIGHTS * weight)
 
@@ -343,7 +345,7 @@ class AxisMotionArc(Segment):
             # p'' and p''' cancel as 1/du and 1/du^2: taken no closer than 1e-7 of the arc
             floor = 1e-7 * span
             dc = np.where(np.abs(du) < floor, np.copysign(floor, u_other - u_e), du)
-            x3c = self.path._evaluate(u_e + dc, 3, "right")[:, self.axis]
+            x3c = self.path._evaluate_axes(u_e + dc, 3, "right", self.axis)
             p2 = -sg * self._gl(3, 2 * sig - 3 * sig**2, u_e, dc) / dc
             p3 = sg * (x3c + self._gl(3, 6 * sig - 12 * sig**2, u_e, dc)) / dc**2
             q1 = sg * self.j / 6
@@ -361,15 +363,22 @@ class AxisMotionArc(Segment):
             w[idx] = wn
             z[idx] = (h3 - 3 * phi2 * sn * wn - phi3 * sn**3) / phi1
 
+    def _position(self, tau):
+        """The axis position of :meth:`motion_at`, at a float or an array of tau."""
+        return self.x0 + tau * (self.v0 + tau * (self.a0 / 2 + tau * self.j / 6))
+
+    def _velocity(self, tau):
+        """The axis velocity of :meth:`motion_at`, at a float or an array of tau."""
+        return self.v0 + tau * (self.a0 + tau * self.j / 2)
+
     def _time(self, u: np.ndarray) -> np.ndarray:
         x = self.path.evaluate(u, 0)[:, self.axis]
-        lo = np.zeros(u.shape)
-        hi = np.full(u.shape, self.duration)
-        tau = solve_monotone(
-            lambda tt: self.axis_motion(tt)[0],
-            lambda tt: self.axis_motion(tt)[1],
-            x, lo, hi,
-        )
+        if u.size == 1:  # the root solves' case, in floats (the same iteration)
+            tau = np.array([solve_scalar(self._position, self._velocity, float(x[0]), 0.0,
+                                         self.duration)])
+        else:
+            tau = solve_monotone(self._position, self._velocity, x, np.zeros(u.shape),
+                                 np.full(u.shape, self.duration))
         if self._passages():
             tau = self._near_passage(u, tau, "tau")
         return tau

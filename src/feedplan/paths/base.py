@@ -83,6 +83,16 @@ class Path(ABC):
         solves); override where a float evaluation is cheaper, with the same roundings."""
         return float(self._evaluate(np.array([u]), order, side)[0, k])
 
+    def _derivatives_at(self, u: float, side: str) -> list[list[float]]:
+        """:meth:`_derivatives` at one u, as lists of floats per order (the planner's
+        single-point margins); override where floats are cheaper, with the same roundings."""
+        return self._derivatives(np.array([u]), side)[:, 0].tolist()
+
+    def _evaluate_axes(self, u: np.ndarray, order: int, side: str, k: int) -> np.ndarray:
+        """Column ``k`` of :meth:`_evaluate` (the planner's root solves on one axis);
+        override where one axis is cheaper, with the same roundings."""
+        return self._evaluate(u, order, side)[:, k]
+
     def evaluate(self, u: Any, order: int = 0, side: str = "right") -> np.ndarray:
         """The ``order``-th derivative d^k r / du^k at ``u`` (order 0..3).
 

@@ -14,6 +14,7 @@ quotient rule on homogeneous coordinates).
 
 from __future__ import annotations
 
+from bisect import bisect_left, bisect_right
 from math import comb, factorial
 from typing import Any
 
@@ -141,6 +142,10 @@ class BSpline(Path):
                 self._coef.append(np.zeros_like(c))
             else:
                 self._coef.append(c[:, :-1] * np.arange(q, 0, -1)[None, :, None])
+        # the same tables as floats, [order][interval][axis] -> powers from the highest
+        # (the planner's single-point evaluations, without numpy's per-call cost)
+        self._starts_list = self._starts.tolist()
+        self._coef_lists = [c.transpose(0, 2, 1).tolist() for c in self._coef]
 
     def _find_stops(self) -> tuple[float, ...]:
         if not self.breakpoints.size:
@@ -166,6 +171,49 @@ class BSpline(Path):
         x = (u - self._starts[i])[:, None]
         out = c[i, 0].astype(np.result_type(u, float))
         for j in range(1, c.shape[1]):
+            out = out * x + c[i, j]
+        return out
+
+    def _interval_at(self, u: float, side: str) -> int:
+        """:meth:`_interval` at one float u."""
+        find = bisect_left if side == "left" else bisect_right
+        return min(max(find(self._starts_list, u) - 1, 0), len(self._starts_list) - 1)
+
+    def _evaluate_axis(self, u: float, order: int, side: str, k: int) -> float:
+        if self.weights is not None:
+            return super()._evaluate_axis(u, order, side, k)
+        i = self._interval_at(u, side)
+        x = u - self._starts_list[i]
+        row = self._coef_lists[order][i][k]
+        acc = row[0]  # _homogeneous's Horner, in floats
+        for ci in row[1:]:
+            acc = acc * x + ci
+        return acc
+
+    def _derivatives_at(self, u: float, side: str) -> list[list[float]]:
+        if self.weights is not None:
+            return super()._derivatives_at(u, side)
+        i = self._interval_at(u, side)
+        x = u - self._starts_list[i]
+        out = []
+        for table in self._coef_lists:
+            vals = []
+            for row in table[i]:
+                acc = row[0]
+                for ci in row[1:]:
+                    acc = acc * x + ci
+                vals.append(acc)
+            out.append(vals)
+        return out
+
+    def _evaluate_axes(self, u: np.ndarray, order: int, side: str, k: int) -> np.ndarray:
+        if self.weights is not None:
+            return super()._evaluate_axes(u, order, side, k)
+        i = self._interval(u, side)
+        c = self._coef[order][:, :, k]
+        x = u - self._starts[i]
+        out = c[i, 0].astype(np.result_type(u, float))
+        for j in range(1, c.shape[1]):  # _homogeneous's Horner, one axis
             out = out * x + c[i, j]
         return out
 

@@ -47,6 +47,10 @@ class Polynomial(Path):
             n = c.shape[1]
             c = c[:, 1:] * np.arange(1, n)[None, :] if n > 1 else np.zeros_like(c)
             self._derived.append(c)
+        # orders 0..3 in one (4 dim, n) table, zero-padded at the high powers: Horner on
+        # it gives each order's values bit for bit (the padding only adds 0 * u + 0)
+        n = self.coefficients.shape[1]
+        self._stacked = np.vstack([np.pad(d, ((0, 0), (0, n - d.shape[1]))) for d in self._derived])
         # per order and axis, the coefficients from the highest power down, as floats
         self._horner = [[[float(v) for v in row[::-1]] for row in d] for d in self._derived]
         self._check_regular("Polynomial")
@@ -65,6 +69,34 @@ class Polynomial(Path):
         out = np.zeros((u.size, self.dim))
         for i in range(c.shape[1] - 1, -1, -1):  # Horner, all axes at once
             out = out * u[:, None] + c[:, i][None, :]
+        return out
+
+    def _derivatives_at(self, u: float, side: str) -> list[list[float]]:
+        out = []
+        for rows in self._horner:  # the floats of _evaluate's one-element case
+            vals = []
+            for row in rows:
+                acc = 0.0
+                for ci in row:
+                    acc = acc * u + ci
+                vals.append(acc)
+            out.append(vals)
+        return out
+
+    def _derivatives(self, u: np.ndarray, side: str) -> np.ndarray:
+        if u.size == 1:  # the planner's single-point evaluations
+            return np.array(self._derivatives_at(float(u[0]), side))[:, None, :]
+        c = self._stacked
+        out = np.zeros((u.size, c.shape[0]))
+        for i in range(c.shape[1] - 1, -1, -1):  # _evaluate's Horner, all orders at once
+            out = out * u[:, None] + c[:, i][None, :]
+        return np.ascontiguousarray(out.reshape(u.size, 4, self.dim).transpose(1, 0, 2))
+
+    def _evaluate_axes(self, u: np.ndarray, order: int, side: str, k: int) -> np.ndarray:
+        row = self._derived[order][k]
+        out = np.zeros(u.size)
+        for i in range(row.size - 1, -1, -1):  # _evaluate's Horner, one axis
+            out = out * u + row[i]
         return out
 
     def _evaluate_axis(self, u: float, order: int, side: str, k: int) -> float:
@@ -109,6 +141,7 @@ class Bezier(Path):
             else:
                 nets.append(np.zeros((1, self.dim)))
         self._nets = nets
+        self._net_lists = [net.T.tolist() for net in nets]  # [order][axis]: floats
         self._check_regular("Bezier")
 
     @staticmethod
@@ -119,8 +152,24 @@ class Bezier(Path):
             b = b[:, :-1] + t * (b[:, 1:] - b[:, :-1])
         return b[:, 0]
 
+    @staticmethod
+    def _casteljau_at(b: list[float], t: float) -> float:
+        """:meth:`_casteljau` of one axis at one t, in floats (the same roundings)."""
+        for _ in range(len(b) - 1):
+            b = [lo + t * (hi - lo) for lo, hi in zip(b[:-1], b[1:], strict=True)]
+        return b[0]
+
     def _evaluate(self, u: np.ndarray, order: int, side: str) -> np.ndarray:
         return self._casteljau(self._nets[order], u)
+
+    def _evaluate_axis(self, u: float, order: int, side: str, k: int) -> float:
+        return self._casteljau_at(self._net_lists[order][k], u)
+
+    def _derivatives_at(self, u: float, side: str) -> list[list[float]]:
+        return [[self._casteljau_at(b, u) for b in axes] for axes in self._net_lists]
+
+    def _evaluate_axes(self, u: np.ndarray, order: int, side: str, k: int) -> np.ndarray:
+        return self._casteljau(self._nets[order][:, k:k + 1], u)[:, 0]
 
     def to_dict(self) -> dict[str, Any]:
         return {"type": "Bezier", "control_points": self.control_points.tolist()}

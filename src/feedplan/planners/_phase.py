@@ -91,13 +91,13 @@ class SpanModel:
         for i in np.nonzero(sgn == 0)[0]:
             roots.append(grid[i])
         a = np.abs(d1k)
-        for i in range(1, len(grid) - 1):  # touching zeros: local minima of |x_k'| near 0
-            if a[i] <= a[i - 1] and a[i] <= a[i + 1] and a[i] < 1e-3 * self.sigma_max:
-                res = optimize.minimize_scalar(lambda u: abs(f(u)),
-                                               bounds=(grid[i - 1], grid[i + 1]),
-                                               method="bounded", options={"xatol": 1e-14})
-                if abs(res.fun) < self.eps_slope:
-                    roots.append(float(res.x))
+        inner = a[1:-1]  # touching zeros: local minima of |x_k'| near 0
+        touch = (inner <= a[:-2]) & (inner <= a[2:]) & (inner < 1e-3 * self.sigma_max)
+        for i in (np.nonzero(touch)[0] + 1).tolist():
+            res = optimize.minimize_scalar(lambda u: abs(f(u)), bounds=(grid[i - 1], grid[i + 1]),
+                                           method="bounded", options={"xatol": 1e-14})
+            if abs(res.fun) < self.eps_slope:
+                roots.append(float(res.x))
         r = np.unique(np.round(np.array(roots, dtype=float), 14))
         return r[(r > self.u_a + 1e-13) & (r < self.u_b - 1e-13)]
 

@@ -15,6 +15,9 @@ import numpy as np
 from ..arcs import AxisMotionArc, ConstantSpeedArc, Segment, SpeedArc, State
 from ..paths.base import Path
 
+#: (-1)^order for the orders 0..3, shaped to multiply a (4, n, dim) stack
+_SIGNS = np.array([1.0, -1.0, 1.0, -1.0])[:, None, None]
+
 
 class ReversedPath(Path):
     """r~(v) = r(u_a + u_b - v); derivatives pick up (-1)^order."""
@@ -31,6 +34,18 @@ class ReversedPath(Path):
         # clipped: round-off must not leave the span
         v = np.clip(self.u_a + self.u_b - u, self.u_a, self.u_b)
         return (-1.0) ** order * self.base._evaluate(v, order, other)
+
+    def _derivatives(self, u: np.ndarray, side: str) -> np.ndarray:
+        other = "left" if side == "right" else "right"
+        v = np.clip(self.u_a + self.u_b - u, self.u_a, self.u_b)
+        # the stack of _evaluate's orders (the base's own _derivatives may round
+        # differently), clipped once; the sign per order is exact
+        return np.stack([self.base._evaluate(v, k, other) for k in range(4)]) * _SIGNS
+
+    def _evaluate_axes(self, u: np.ndarray, order: int, side: str, k: int) -> np.ndarray:
+        other = "left" if side == "right" else "right"
+        v = np.clip(self.u_a + self.u_b - u, self.u_a, self.u_b)
+        return (-1.0) ** order * self.base._evaluate_axes(v, order, other, k)
 
     def _evaluate_axis(self, u: float, order: int, side: str, k: int) -> float:
         other = "left" if side == "right" else "right"

@@ -342,8 +342,7 @@ def _axis_arc_row(model, arc, c, mode, t, barrier) -> np.ndarray | None:
     u = float(arc._u_of_x(np.array([x]))[0])
     if not u < arc.u_end:
         return None
-    d = model.path._derivatives(np.array([u]), "right")
-    x1, x2, x3 = d[1, 0].tolist(), d[2, 0].tolist(), d[3, 0].tolist()
+    _, x1, x2, x3 = model.path._derivatives_at(u, "right")
     if x1[k] == 0.0:
         return None
     s = v / x1[k]
