@@ -297,8 +297,9 @@ class AxisMotionArc(Segment):
         """int_0^1 weight(sigma) x_k^(order)(u_e + sigma du) d sigma (Gauss-Legendre)."""
         lo, hi = min(self.u_start, self.u_end), max(self.u_start, self.u_end)
         nodes = np.clip((u_e + np.outer(du, _GL_NODES)).ravel(), lo, hi)
-        # (all axes, then the column: the matrix product's last digits depend on its
-        # operand's memory, and the plans' digits on them)
+        # (all axes, then the column: the matrix product below rounds differently on a
+        # strided view, numpy's own loop, than on a contiguous array, BLAS; the plans'
+        # last digits follow it)
         vals = self.path._evaluate(nodes, order, "right")[:, self.axis]
         return vals.reshape(du.size, _GL_NODES.size) @ (_GL_WEIGHTS * weight)
 
