@@ -407,6 +407,33 @@ def test_final_check_refuses_a_plan_over_its_limits(example1):
     _final_check(SpanModel(example1.path, example1.limits, 0.0, 1.0), example1.segments)
 
 
+def test_final_check_refuses_a_jump_of_u_inside_a_segment(example1, monkeypatch):
+    # each state stays consistent and within the limits, but u(t) jumps by 1e-5 in the
+    # middle of the third segment (two closed forms of one arc disagreeing, as a passage
+    # arc across knots once did): the check must see it and refuse, naming the step;
+    # the same segments without the jump pass
+    from feedplan.planners._phase import SpanModel
+    from feedplan.planners.cj import _final_check
+
+    model = SpanModel(example1.path, example1.limits, 0.0, 1.0)
+    seg = example1.segments[2]
+    mid = 0.5 * (seg.t_start + seg.t_end)
+    exact = type(seg).state
+
+    def jumping(self, t):
+        u, s, w, z = exact(self, t)
+        if self is seg:
+            u = np.where(np.asarray(t) > mid, u + 1e-5, u)
+        return u, s, w, z
+
+    _final_check(model, example1.segments)
+    monkeypatch.setattr(type(seg), "state", jumping)
+    with pytest.raises(fp.InfeasibleError, match="u\\(t\\) jumps inside -Jx") as info:
+        _final_check(model, example1.segments)
+    assert info.value.step == "final check"
+    assert info.value.u == pytest.approx(seg.state(np.array([mid]))[0][0], abs=1e-3)
+
+
 def test_ellipse_arc_against_shooting():
     # an ellipse arc with jerk limits only: resolved by the thorough depth (the quick
     # one dead-ends); the total time is re-solved from scratch by shooting on the

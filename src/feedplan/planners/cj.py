@@ -1721,6 +1721,35 @@ def _plan_span(path: Path, limits: Limits, u_a: float, u_b: float, depth: str,
 FINAL_RTOL = 1e-7
 
 
+#: u(t) may move against the integral of its u-dot by this much of a segment's u-range
+U_JUMP_RTOL = 1e-6
+
+
+def _u_increment_error(tau, u, s, w) -> np.ndarray:
+    """|u(t_i+1) - u(t_i) - the corrected trapezoid of u-dot| per cell (error h^5 u^(5)/720)."""
+    h = np.diff(tau)
+    with np.errstate(invalid="ignore"):
+        return np.abs(np.diff(u) - (0.5 * (s[1:] + s[:-1]) * h + h * h / 12 * (w[:-1] - w[1:])))
+
+
+def _u_jump(g: Segment, tau, u, s, w) -> float | None:
+    """Where u(t) jumps inside segment ``g`` (None: nowhere), on its check grid.
+
+    Each state on the grid may be consistent and within every limit, yet two closed
+    forms of one arc can disagree where one takes over from the other (a jump of u by
+    8e-6 once passed every other check, and the sampled axes jumped). A cell whose u
+    increment differs from the integral of u-dot is looked at on 16 sub-cells: a jump
+    stays in one of them, a quadrature error shrinks 16^5-fold."""
+    tol = U_JUMP_RTOL * abs(g.u_end - g.u_start) + 1e-13
+    for i in np.nonzero(_u_increment_error(tau, u, s, w) > tol)[0][:8].tolist():
+        sub = np.linspace(tau[i], tau[i + 1], 17)
+        with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+            us, ss, ws, _ = g.state(sub)
+        if np.any(_u_increment_error(sub, us, ss, ws) > tol):  # (NaN: not a jump)
+            return float(u[i])
+    return None
+
+
 def _final_check(model: SpanModel, segs: list[Segment]) -> None:
     """Refuse a span plan that breaks a limit or is not C1 in u-dot (never return it)."""
     if not segs:
@@ -1747,6 +1776,12 @@ def _final_check(model: SpanModel, segs: list[Segment]) -> None:
         n = int(np.clip(4000 * frac, 33, 4001))
         tau = g.t_start + g.duration * np.linspace(1e-4, 1 - 1e-4, n)
         u, sdot, w, z = g.state(tau)
+        jump = _u_jump(g, tau, u, sdot, w)
+        if jump is not None:
+            raise InfeasibleError(
+                f"FP_CJ: u(t) jumps inside {g.control} near u = {jump:.6g} (its closed-form "
+                f"states disagree with their own u-dot); refusing the plan",
+                step="final check", u=jump)
         with np.errstate(invalid="ignore", divide="ignore"):
             j, acc, feed, _, _ = model.kinematics(u, sdot, w, z)
         ratios = [np.abs(j) / model.J[None, :]]
