@@ -413,8 +413,9 @@ def test_cj_fixed_bezier_against_ca_and_verify():
     assert scaled.total_time == pytest.approx(plan.total_time, rel=1e-9)
 
 
-@pytest.mark.xfail(strict=True, reason="found by this suite: FP_CA gives total time 0 on a "
-                   "helix with a subnormal pitch (overflow in A / |x_z'|); reported to FP_CA")
+@pytest.mark.xfail(strict=True, reason="found by this suite: FP_CA's sweeps give total time 0 "
+                   "on a helix with a subnormal pitch (overflow in A / |x_z'|); the final "
+                   "guard refuses that plan (InfeasibleError), so no plan is returned")
 def test_ca_helix_subnormal_pitch():
     # a helix of radius 1 mm and one turn is at least 2 pi mm long: T >= 2 pi / V
     path = Helix([1.0, 2.0, -1.0], 1.0, 1.1125369292536007e-308, 1.0, 0.0)
@@ -433,9 +434,10 @@ def test_ca_arc_tiny_start_angle():
     assert plan.total_time == pytest.approx(ref.total_time, rel=1e-9)
 
 
-@pytest.mark.xfail(strict=True, reason="found by this suite: FP_CA returns a plan that breaks "
-                   "the feed bound by 3e8 and has u decreasing, on a cubic B-spline with a "
-                   "repeated control point; reported to FP_CA")
+@pytest.mark.xfail(strict=True, reason="found by this suite: on a cubic B-spline with a "
+                   "repeated control point FP_CA's plan once broke the feed bound by 3e8; its "
+                   "-Az arc now ends at u-dot 3e13 against a stored 0, and the final guard "
+                   "refuses the plan (InfeasibleError)")
 def test_ca_bspline_repeated_point():
     path = BSpline([[0.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 1.0, 0.0], [0.0, 2.0, 1e-14]], 3)
     plan = feedplan.plan(path, Limits(100.0, (100.0, 100.0, 100.0)), method="ca")
@@ -467,10 +469,10 @@ def test_ca_scaling_by_100():
     assert scaled.total_time == pytest.approx(base.total_time, rel=1e-9)
 
 
-@pytest.mark.xfail(strict=True, reason="found by the large profile: FP_CA's plan on this "
-                   "clockwise arc starts with a feed (V) arc at u = 0, so u-dot jumps from "
-                   "0 to 0.476 1/s at t = 0 (verify: y acceleration 2.45 x its bound); "
-                   "reported to FP_CA")
+@pytest.mark.xfail(strict=True, reason="found by the large profile: on this clockwise arc "
+                   "x' = 0 at u = 0, and FP_CA's plan goes from rest into a feed (V) arc with "
+                   "u-dot jumping from 0 to 0.476 1/s (verify once saw y at 2.45 x its bound); "
+                   "its own check now refuses the plan (InfeasibleError)")
 def test_ca_arc_starting_on_feed_arc():
     path = Arc([1.0, -2.0], 10.498848053060263, -0.0, -5.429791328001352)
     plan = feedplan.plan(path, Limits(27.144160573909687, (100.0023026116027, 100000.0)),
