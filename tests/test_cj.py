@@ -362,7 +362,9 @@ def test_turn_cases_against_shooting(name):
 def test_example2_v200_passes_both_turns():
     # the paper's Example 2 as printed (V = 200 never binds, ERRATA item 7): the plan
     # passes both sharp turns of y inside -Jy arcs (VSC1 passages at u = 0.150472 and
-    # 0.738417) and lands on the backward trajectory right after the second one
+    # 0.738417) and lands on the backward trajectory right after the second one.
+    # References: shooting of that structure, and the structure-agnostic collocation
+    # optimum (0.946601 +- 7.9e-4 s; the plan's 0.946503 s is below all its grids)
     from feedplan.reference import structure_of
 
     plan = fp.plan(fp.Polynomial([[0, 10], [0, 100, -400, 300]]), fp.Limits(vmax=200, jmax=1e4))
@@ -370,6 +372,7 @@ def test_example2_v200_passes_both_turns():
     assert plan.total_time == pytest.approx(reference_time(plan), rel=1e-9)
     assert fp.verify(plan).ok
     assert plan.peak_ratios()["feed"] < 0.7  # shooting of the same structure: 0.693
+    _collocation_check(plan)
 
 
 def test_arc_whose_backoff_lands_right_after_a_passage():
