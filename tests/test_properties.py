@@ -326,8 +326,9 @@ def test_ca_tightening_a_limit_never_shortens(data):
     tight, reason = plan_or_reason(spec, lspec, "ca", f=f)
     if base is None or tight is None:
         return
-    assert tight.total_time >= base.total_time * (1 - 1e-9), (f, tight.total_time,
-                                                               base.total_time)
+    with _collect("ca", (spec, lspec, f)):
+        assert tight.total_time >= base.total_time * (1 - 1e-9), (f, tight.total_time,
+                                                                   base.total_time)
 
 
 @_settings("ca_scale")
@@ -337,9 +338,10 @@ def test_ca_scaling_path_and_limits_keeps_time(prob, c):
     spec, lspec = prob
     base, _ = plan_or_reason(spec, lspec, "ca")
     scaled, _ = plan_or_reason(spec, lspec, "ca", c=c)
-    assert (base is None) == (scaled is None)
-    if base is not None:
-        assert scaled.total_time == pytest.approx(base.total_time, rel=1e-9)
+    with _collect("ca", (prob, c)):
+        assert (base is None) == (scaled is None), (base, scaled)
+        if base is not None:
+            assert scaled.total_time == pytest.approx(base.total_time, rel=1e-9)
 
 
 # ----------------------------------------------------------------------------- FP_CJ
@@ -467,6 +469,27 @@ def test_ca_scaling_by_100():
     assert base is not None
     assert scaled is not None, reason
     assert scaled.total_time == pytest.approx(base.total_time, rel=1e-9)
+
+
+@pytest.mark.xfail(strict=True, reason="found by the large profile: FP_CA's backward sweep "
+                   "makes no progress at u = 0.51707 on this cubic B-spline (InfeasibleError "
+                   "'unresolved switching structure') at scales 1, 0.01, 3 and 7.5, and plans "
+                   "it at scale 0.1 (1.749142 s): a scale-dependent tolerance of the sweep")
+def test_ca_scaled_by_a_tenth_resolves_a_stalled_sweep():
+    # reference: scale invariance (r, V, A -> c r, c V, c A leaves u(t) unchanged), and
+    # the plan FP_CA finds at c = 0.1, which passes verify
+    spec = ("bspline", np.cumsum(np.asarray([
+        [18.757789179596713, -2.00001], [14.954286252445778, 4.232452552636084],
+        [-12.60299297712501, -19.999999999999996], [-10.02984031547998, -14.417846949406286],
+        [-3.0, 8.88919378661128], [17.789996875366157, 17.742343099536455], [-3.0, 2.0],
+        [-12.60299297712501, -2.00001]]), axis=0).tolist())
+    lspec = (1000.0, (1814.0195906046877, 192.97761443571494), None)
+    tenth, reason = plan_or_reason(spec, lspec, "ca", c=0.1)
+    assert tenth is not None, reason
+    check_verify(tenth)
+    base, reason = plan_or_reason(spec, lspec, "ca")
+    assert base is not None, reason
+    assert base.total_time == pytest.approx(tenth.total_time, rel=1e-9)
 
 
 @pytest.mark.xfail(strict=True, reason="found by the large profile: on this clockwise arc "
