@@ -152,8 +152,9 @@ class AxisMotionArc(Segment):
             c["C0"] = self.v0**2 - 2 * self.a0 * self.x0  # (x' s)^2 = 2 A x + C0
         return c
 
-    def motion_at(self, t: float) -> tuple[float, float, float]:
-        """Axis position, velocity and acceleration at one local time, as floats."""
+    def motion_at(self, t):
+        """Axis position, velocity and acceleration at local time t: floats at a float,
+        arrays at an array (the one form of the axis cubic)."""
         return (self.x0 + t * (self.v0 + t * (self.a0 / 2 + t * self.j / 6)),
                 self.v0 + t * (self.a0 + t * self.j / 2),
                 self.a0 + t * self.j)
@@ -163,10 +164,7 @@ class AxisMotionArc(Segment):
         if isinstance(tau, np.ndarray) and tau.shape == (1,):  # root solves: in floats
             x, v, a = self.motion_at(float(tau[0]))
             return np.array([x]), np.array([v]), np.array([a])
-        x = self.x0 + tau * (self.v0 + tau * (self.a0 / 2 + tau * self.j / 6))
-        v = self.v0 + tau * (self.a0 + tau * self.j / 2)
-        a = self.a0 + tau * self.j
-        return x, v, a
+        return self.motion_at(tau)
 
     def _passages(self) -> list[tuple[float, float, float, float, float]]:
         """Ends of the arc on a VSC1 passage: (u_e, tau_e, v_e, a_e, u at the other end),
@@ -364,22 +362,13 @@ class AxisMotionArc(Segment):
             w[idx] = wn
             z[idx] = (h3 - 3 * phi2 * sn * wn - phi3 * sn**3) / phi1
 
-    def _position(self, tau):
-        """The axis position of :meth:`motion_at`, at a float or an array of tau."""
-        return self.x0 + tau * (self.v0 + tau * (self.a0 / 2 + tau * self.j / 6))
-
-    def _velocity(self, tau):
-        """The axis velocity of :meth:`motion_at`, at a float or an array of tau."""
-        return self.v0 + tau * (self.a0 + tau * self.j / 2)
-
     def _time(self, u: np.ndarray) -> np.ndarray:
         x = self.path.evaluate(u, 0)[:, self.axis]
+        pos, vel = (lambda t: self.motion_at(t)[0]), (lambda t: self.motion_at(t)[1])
         if u.size == 1:  # the root solves' case, in floats (the same iteration)
-            tau = np.array([solve_scalar(self._position, self._velocity, float(x[0]), 0.0,
-                                         self.duration)])
+            tau = np.array([solve_scalar(pos, vel, float(x[0]), 0.0, self.duration)])
         else:
-            tau = solve_monotone(self._position, self._velocity, x, np.zeros(u.shape),
-                                 np.full(u.shape, self.duration))
+            tau = solve_monotone(pos, vel, x, np.zeros(u.shape), np.full(u.shape, self.duration))
         if self._passages():
             tau = self._near_passage(u, tau, "tau")
         return tau

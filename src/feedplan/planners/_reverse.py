@@ -29,22 +29,25 @@ class ReversedPath(Path):
         bp = np.asarray(path.breakpoints, dtype=float)
         self.breakpoints = np.sort(self.u_a + self.u_b - bp[(bp > 0) & (bp < 1)])
 
+    def _mirror(self, u: np.ndarray, side: str) -> tuple[np.ndarray, str]:
+        """The base's parameter values for u (clipped: round-off must not leave the span)
+        and the side that wins there (a left limit of the reversed path is a right one of
+        the base)."""
+        return (np.clip(self.u_a + self.u_b - u, self.u_a, self.u_b),
+                "left" if side == "right" else "right")
+
     def _evaluate(self, u: np.ndarray, order: int, side: str) -> np.ndarray:
-        other = "left" if side == "right" else "right"
-        # clipped: round-off must not leave the span
-        v = np.clip(self.u_a + self.u_b - u, self.u_a, self.u_b)
+        v, other = self._mirror(u, side)
         return (-1.0) ** order * self.base._evaluate(v, order, other)
 
     def _derivatives(self, u: np.ndarray, side: str) -> np.ndarray:
-        other = "left" if side == "right" else "right"
-        v = np.clip(self.u_a + self.u_b - u, self.u_a, self.u_b)
+        v, other = self._mirror(u, side)
         # the stack of _evaluate's orders (the base's own _derivatives may round
-        # differently), clipped once; the sign per order is exact
+        # differently), mirrored once; the sign per order is exact
         return np.stack([self.base._evaluate(v, k, other) for k in range(4)]) * _SIGNS
 
     def _evaluate_axes(self, u: np.ndarray, order: int, side: str, k: int) -> np.ndarray:
-        other = "left" if side == "right" else "right"
-        v = np.clip(self.u_a + self.u_b - u, self.u_a, self.u_b)
+        v, other = self._mirror(u, side)
         return (-1.0) ** order * self.base._evaluate_axes(v, order, other, k)
 
     def _evaluate_axis(self, u: float, order: int, side: str, k: int) -> float:
