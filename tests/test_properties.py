@@ -459,37 +459,38 @@ _SCALE_CASE = (("bspline", np.cumsum(np.asarray([
     (931.3348372711279, (203.18218013475285, 232.15211585809146, 3586.659965045786), None))
 
 
-@pytest.mark.xfail(strict=True, reason="found by this suite: FP_CA plans this 3-axis B-spline "
-                   "(2.2194 s) but raises InfeasibleError on the same problem scaled by 100 "
-                   "(path, V, A); scale-dependent tolerance; reported to FP_CA")
-def test_ca_scaling_by_100():
-    spec, lspec = _SCALE_CASE
-    base, _ = plan_or_reason(spec, lspec, "ca")
-    scaled, reason = plan_or_reason(spec, lspec, "ca", c=100.0)
-    assert base is not None
-    assert scaled is not None, reason
+_TENTH_CASE = (("bspline", np.cumsum(np.asarray([
+    [18.757789179596713, -2.00001], [14.954286252445778, 4.232452552636084],
+    [-12.60299297712501, -19.999999999999996], [-10.02984031547998, -14.417846949406286],
+    [-3.0, 8.88919378661128], [17.789996875366157, 17.742343099536455], [-3.0, 2.0],
+    [-12.60299297712501, -2.00001]]), axis=0).tolist()),
+    (1000.0, (1814.0195906046877, 192.97761443571494), None))
+
+
+@pytest.mark.parametrize("case, c, check", [
+    pytest.param(_SCALE_CASE, 100.0, False, id="by_100", marks=pytest.mark.xfail(
+        strict=True, reason="found by this suite: FP_CA plans this 3-axis B-spline (2.2194 "
+        "s) but raises InfeasibleError on the same problem scaled by 100 (path, V, A); "
+        "scale-dependent tolerance; reported to FP_CA")),
+    pytest.param(_TENTH_CASE, 0.1, True, id="a_tenth_resolves_a_stalled_sweep",
+                 marks=pytest.mark.xfail(
+        strict=True, reason="found by the large profile: FP_CA's backward sweep makes no "
+        "progress at u = 0.51707 on this cubic B-spline (InfeasibleError 'unresolved "
+        "switching structure') at scales 1, 0.01, 3 and 7.5, and plans it at scale 0.1 "
+        "(1.749142 s): a scale-dependent tolerance of the sweep")),
+])
+def test_ca_scaling_known_findings(case, c, check):
+    # reference: scale invariance (r, V, A -> c r, c V, c A leaves u(t) unchanged); with
+    # ``check`` the plan FP_CA finds at scale c is also verified first
+    spec, lspec = case
+    scaled, why_scaled = plan_or_reason(spec, lspec, "ca", c=c)
+    if check:
+        assert scaled is not None, why_scaled
+        check_verify(scaled)
+    base, why_base = plan_or_reason(spec, lspec, "ca")
+    assert base is not None, why_base
+    assert scaled is not None, why_scaled
     assert scaled.total_time == pytest.approx(base.total_time, rel=1e-9)
-
-
-@pytest.mark.xfail(strict=True, reason="found by the large profile: FP_CA's backward sweep "
-                   "makes no progress at u = 0.51707 on this cubic B-spline (InfeasibleError "
-                   "'unresolved switching structure') at scales 1, 0.01, 3 and 7.5, and plans "
-                   "it at scale 0.1 (1.749142 s): a scale-dependent tolerance of the sweep")
-def test_ca_scaled_by_a_tenth_resolves_a_stalled_sweep():
-    # reference: scale invariance (r, V, A -> c r, c V, c A leaves u(t) unchanged), and
-    # the plan FP_CA finds at c = 0.1, which passes verify
-    spec = ("bspline", np.cumsum(np.asarray([
-        [18.757789179596713, -2.00001], [14.954286252445778, 4.232452552636084],
-        [-12.60299297712501, -19.999999999999996], [-10.02984031547998, -14.417846949406286],
-        [-3.0, 8.88919378661128], [17.789996875366157, 17.742343099536455], [-3.0, 2.0],
-        [-12.60299297712501, -2.00001]]), axis=0).tolist())
-    lspec = (1000.0, (1814.0195906046877, 192.97761443571494), None)
-    tenth, reason = plan_or_reason(spec, lspec, "ca", c=0.1)
-    assert tenth is not None, reason
-    check_verify(tenth)
-    base, reason = plan_or_reason(spec, lspec, "ca")
-    assert base is not None, reason
-    assert base.total_time == pytest.approx(tenth.total_time, rel=1e-9)
 
 
 @pytest.mark.xfail(strict=True, reason="found by the large profile: on this clockwise arc "
