@@ -152,12 +152,18 @@ class AxisMotionArc(Segment):
             c["C0"] = self.v0**2 - 2 * self.a0 * self.x0  # (x' s)^2 = 2 A x + C0
         return c
 
+    def position(self, t):
+        """Axis position at local time t (a float or an array): the axis cubic."""
+        return self.x0 + t * (self.v0 + t * (self.a0 / 2 + t * self.j / 6))
+
+    def velocity(self, t):
+        """Axis velocity at local time t (a float or an array)."""
+        return self.v0 + t * (self.a0 + t * self.j / 2)
+
     def motion_at(self, t):
         """Axis position, velocity and acceleration at local time t: floats at a float,
-        arrays at an array (the one form of the axis cubic)."""
-        return (self.x0 + t * (self.v0 + t * (self.a0 / 2 + t * self.j / 6)),
-                self.v0 + t * (self.a0 + t * self.j / 2),
-                self.a0 + t * self.j)
+        arrays at an array."""
+        return self.position(t), self.velocity(t), self.a0 + t * self.j
 
     def axis_motion(self, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Axis position, velocity and acceleration at local times tau."""
@@ -364,11 +370,12 @@ class AxisMotionArc(Segment):
 
     def _time(self, u: np.ndarray) -> np.ndarray:
         x = self.path.evaluate(u, 0)[:, self.axis]
-        pos, vel = (lambda t: self.motion_at(t)[0]), (lambda t: self.motion_at(t)[1])
         if u.size == 1:  # the root solves' case, in floats (the same iteration)
-            tau = np.array([solve_scalar(pos, vel, float(x[0]), 0.0, self.duration)])
+            tau = np.array([solve_scalar(self.position, self.velocity, float(x[0]), 0.0,
+                                         self.duration)])
         else:
-            tau = solve_monotone(pos, vel, x, np.zeros(u.shape), np.full(u.shape, self.duration))
+            tau = solve_monotone(self.position, self.velocity, x, np.zeros(u.shape),
+                                 np.full(u.shape, self.duration))
         if self._passages():
             tau = self._near_passage(u, tau, "tau")
         return tau

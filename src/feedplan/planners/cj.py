@@ -197,12 +197,11 @@ def _s_at_u_one(arc: Segment, u: float) -> float:
             and not arc._passages()):
         k = arc.axis
         x = arc.path._evaluate_axis(u, 0, "right", k)
-        tau = solve_scalar(lambda t: arc.motion_at(t)[0], lambda t: arc.motion_at(t)[1], x,
-                           0.0, arc.duration)
+        tau = solve_scalar(arc.position, arc.velocity, x, 0.0, arc.duration)
         tau = (arc.t_start + min(max(tau, 0.0), arc.duration)) - arc.t_start  # as time_at
         x1 = arc.path._evaluate_axis(u, 1, "right", k)
         if x1 != 0.0:
-            return arc.motion_at(tau)[1] / x1
+            return arc.velocity(tau) / x1
     return float(_s_at_u(arc, np.array([u]))[0])
 
 
