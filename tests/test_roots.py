@@ -64,3 +64,57 @@ def test_scalar_solver_matches_the_array_solver():
         one = solve_monotone(f, df, np.array([t]), np.zeros(1), np.ones(1))[0]
         assert solve_scalar(f, df, float(t), 0.0, 1.0) == one
         assert abs(one - _reference(f, t)) <= 1e-13
+
+
+def test_wide_brackets_and_elements_that_converge_at_different_steps():
+    """Brackets beyond [-1, 1] (the tolerance scales with |x|), targets whose Newton
+    runs take from 1 to 30 steps (a triple root at the top end), against brentq."""
+    def f(x):
+        return -((40.0 - x) ** 3)
+
+    def df(x):
+        return 3 * (40.0 - x) ** 2
+
+    x_true = np.r_[np.linspace(0.0, 39.0, 40), 40.0 - np.logspace(-1, -4, 8)]
+    target = f(x_true)
+    got = solve_monotone(f, df, target, np.zeros(x_true.size), np.full(x_true.size, 40.0))
+    ref = np.array([optimize.brentq(lambda x, t=t: f(x) - t, 0.0, 40.0, xtol=1e-14,
+                                    rtol=8.9e-16) for t in target])
+    assert np.max(np.abs(got - ref) / np.maximum(1.0, ref)) <= 1e-12
+
+
+@pytest.mark.parametrize("maxiter", [1, 2, 3, 100])
+def test_array_solver_is_the_scalar_iteration_element_by_element(maxiter):
+    """Elements leave the array iteration as they converge; each ends where the scalar
+    iteration with the same ``maxiter`` ends (out of iterations: its last iterate)."""
+    f, df = FUNCTIONS["cubic with a flat point"]
+    target = np.r_[np.linspace(f(0.0), f(1.0), 25), f(0.4) + 1e-12]
+    got = solve_monotone(f, df, target, np.zeros(26), np.ones(26), maxiter=maxiter)
+    one = [solve_scalar(f, df, float(t), 0.0, 1.0, maxiter=maxiter) for t in target]
+    assert got.tolist() == one
+
+
+def test_planner_polynomial_roots_are_numpys():
+    """The planner's real roots of its stall and stop polynomials (``_poly_roots``, the
+    companion matrix built in floats) against np.roots of the same coefficients, with
+    the same rule for round-off imaginary parts: equal to the last bit, zeros,
+    leading and trailing zero coefficients and double roots included."""
+    from feedplan.planners.cj import _poly_roots
+
+    rng = np.random.default_rng(3)
+    cases = [[1.0, -2.0, 1.0], [0.0, 0.0, 2.0, -4.0], [3.0, 0.0, 0.0], [0.0, 0.0, 0.0],
+             [5e3, -37.2, 0.01, -0.3], [1.0, 0.0, 1.0], [2.5]]
+    for _ in range(3000):
+        n = int(rng.integers(2, 5))
+        c = (rng.normal(size=n) * 10.0 ** rng.integers(-6, 6, size=n)).tolist()
+        cases.append([0.0 if rng.random() < 0.2 else v for v in c])
+    for c in cases:
+        arr = np.array(c)
+        nz = np.nonzero(np.abs(arr) > 0)[0]
+        if nz.size == 0:
+            ref = np.empty(0)
+        else:
+            r = np.roots(arr[nz[0]:])
+            ref = np.real(r[np.abs(np.imag(r)) <= 1e-9 * np.maximum(1.0, np.abs(r))])
+        got = _poly_roots(c)
+        assert got.shape == ref.shape and np.array_equal(got, ref), c

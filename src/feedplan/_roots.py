@@ -34,8 +34,8 @@ def solve_monotone(
     if target.size == 1:
         return np.array([_solve_scalar(f, df, float(target[0]), float(np.ravel(lo)[0]),
                                        float(np.ravel(hi)[0]), xtol, maxiter)])
-    lo = np.broadcast_to(np.asarray(lo, dtype=float), target.shape).copy()
-    hi = np.broadcast_to(np.asarray(hi, dtype=float), target.shape).copy()
+    lo = np.broadcast_to(np.asarray(lo, dtype=float), target.shape)
+    hi = np.broadcast_to(np.asarray(hi, dtype=float), target.shape)
     flo = f(lo) - target
     fhi = f(hi) - target
     increasing = fhi >= flo
@@ -44,16 +44,22 @@ def solve_monotone(
     frac[np.isnan(frac)] = 0.5  # (+-inf are clipped to the bracket's ends below)
     x = lo + (hi - lo) * np.clip(frac, 0.0, 1.0)
     x = np.where(flo == 0, lo, np.where(fhi == 0, hi, x))
-    idx = np.nonzero((flo != 0) & (fhi != 0))[0]
+    # the open elements are worked on compacted (xi, loi, ...; idx their places in x,
+    # None while every element is open): converged ones leave when they converge
+    open_ = (flo != 0) & (fhi != 0)
+    if open_.all():
+        idx = None
+        xi, loi, hii, ti, inc = x, lo, hi, target, increasing
+    else:
+        idx = np.nonzero(open_)[0]
+        xi, loi, hii, ti, inc = x[idx], lo[idx], hi[idx], target[idx], increasing[idx]
+    # brackets inside [-1, 1] (the path parameter's) keep every iterate there, where the
+    # tolerance xtol * max(1, |x|) is xtol itself
+    unit = bool(np.all(np.abs(lo) <= 1.0) and np.all(np.abs(hi) <= 1.0))
     with np.errstate(divide="ignore", invalid="ignore"):
         for _ in range(maxiter):
-            if idx.size == 0:
+            if xi.size == 0:
                 break
-            full = idx.size == target.size  # no gathering while every element is open
-            if full:
-                xi, loi, hii, ti, inc = x, lo, hi, target, increasing
-            else:
-                xi, loi, hii, ti, inc = x[idx], lo[idx], hi[idx], target[idx], increasing[idx]
             fx = f(xi) - ti
             zero = fx == 0
             below = (fx < 0) == inc  # the root lies above xi (fx = 0 ends below)
@@ -62,14 +68,24 @@ def solve_monotone(
             xn = xi - fx / df(xi)
             # a step that leaves the bracket (or is not finite: NaN compares false) bisects
             xn = np.where((xn >= loi) & (xn <= hii), xn, 0.5 * (loi + hii))
-            xn = np.where(zero, xi, xn)
-            tol = xtol * np.maximum(1.0, np.abs(xi))
-            done = (np.abs(xn - xi) <= tol) | (hii - loi <= tol) | zero
-            if full:
-                x, lo, hi = xn, loi, hii
+            if zero.any():
+                xn = np.where(zero, xi, xn)
+            tol = xtol if unit else xtol * np.maximum(1.0, np.abs(xi))
+            # (an element with fx = 0 has xn = xi: done by the first test)
+            done = (np.abs(xn - xi) <= tol) | (hii - loi <= tol)
+            if done.any():
+                if idx is None:
+                    idx = np.arange(x.size)
+                x[idx[done]] = xn[done]
+                keep = ~done
+                idx = idx[keep]
+                xi, loi, hii, ti, inc = xn[keep], loi[keep], hii[keep], ti[keep], inc[keep]
             else:
-                x[idx], lo[idx], hi[idx] = xn, loi, hii
-            idx = idx[~done]
+                xi = xn
+    if xi.size:  # out of iterations: the last iterates
+        if idx is None:
+            return xi
+        x[idx] = xi
     return x
 
 

@@ -19,6 +19,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from ._cubic_time import time_at_position
 from ._roots import solve_monotone, solve_scalar
 from .errors import InvalidInputError
 from .paths.base import Path
@@ -373,9 +374,11 @@ class AxisMotionArc(Segment):
         if u.size == 1:  # the root solves' case, in floats (the same iteration)
             tau = np.array([solve_scalar(self.position, self.velocity, float(x[0]), 0.0,
                                          self.duration)])
-        else:
-            tau = solve_monotone(self.position, self.velocity, x, np.zeros(u.shape),
-                                 np.full(u.shape, self.duration))
+        else:  # the closed form; what it leaves (round-off at a stall) by the iteration
+            tau, ok = time_at_position(self.x0, self.v0, self.a0, self.j, self.duration, x)
+            if not ok.all():
+                tau[~ok] = solve_monotone(self.position, self.velocity, x[~ok], 0.0,
+                                          self.duration)
         if self._passages():
             tau = self._near_passage(u, tau, "tau")
         return tau

@@ -214,12 +214,26 @@ def _label(model: SpanModel, c: Control) -> str:
 
 
 def _poly_roots(coeffs: list[float]) -> np.ndarray:
-    c = np.array(coeffs, dtype=float)
-    nz = np.nonzero(np.abs(c) > 0)[0]
-    if len(nz) == 0:
+    """The real roots of the polynomial ``coeffs`` (highest power first): np.roots's
+    companion-matrix eigenvalues, the same matrix built in floats (np.roots's own checks
+    cost twice its eigenvalue solve on these 2 x 2 and 3 x 3 matrices), zero roots for
+    trailing zeros, complex roots dropped unless their imaginary part is round-off."""
+    first = next((i for i, c in enumerate(coeffs) if abs(c) > 0), None)
+    if first is None:
         return np.empty(0)
-    r = np.roots(c[nz[0]:])
-    return np.real(r[np.abs(np.imag(r)) <= 1e-9 * np.maximum(1.0, np.abs(r))])
+    last = max(i for i, c in enumerate(coeffs) if c != 0)  # NaN counts, as in np.roots
+    p = [float(c) for c in coeffs[first:last + 1]]
+    n = len(p) - 1
+    roots: list = []
+    if n > 0:
+        companion = np.zeros((n, n))
+        companion[0] = [-c / p[0] for c in p[1:]]
+        for i in range(1, n):
+            companion[i, i - 1] = 1.0
+        roots = np.linalg.eigvals(companion).tolist()
+    roots += [0.0] * (len(coeffs) - 1 - last)
+    return np.array([r if type(r) is float else r.real for r in roots
+                     if type(r) is float or abs(r.imag) <= 1e-9 * max(1.0, abs(r))])
 
 
 def build_arc(model: SpanModel, c: Control, st: State, t0: float):
@@ -481,8 +495,8 @@ def scan(model: SpanModel, arc: Segment, tau_max: float, why: str, c: Control, m
         allm[:, tcs] = np.inf
 
     def f_tr(t):
-        row = _margin_row(model, arc, c, mode, t, barrier, csj)
-        return float(np.nan_to_num(row[tcs], nan=-1.0).min()) + CROSS_TOL / 2
+        row = _margin_row(model, arc, c, mode, t, barrier, csj).tolist()
+        return min(_nan_to_num(row[col]) for col in tcs) + CROSS_TOL / 2
 
     def f(t, col):
         m = _margin_row(model, arc, c, mode, t, barrier, csj)[col]
@@ -554,6 +568,20 @@ def scan(model: SpanModel, arc: Segment, tau_max: float, why: str, c: Control, m
     return ev
 
 
+_FLOAT_MAX = float(np.finfo(float).max)
+
+
+def _nan_to_num(v: float) -> float:
+    """np.nan_to_num(v, nan=-1.0) of one float: NaN -> -1, +-inf -> +-the largest float."""
+    if v != v:
+        return -1.0
+    if v == np.inf:
+        return _FLOAT_MAX
+    if v == -np.inf:
+        return -_FLOAT_MAX
+    return v
+
+
 def _tracked(m: np.ndarray | None, tau: np.ndarray, k_end: int, f,
              departing: bool = False) -> Event | None:
     """First local minimum of the tracked margin on grid points before ``k_end``.
@@ -568,14 +596,18 @@ def _tracked(m: np.ndarray | None, tau: np.ndarray, k_end: int, f,
     on_limit = departing and abs(m[0]) <= DEPART_TOL
     if k_end >= 1 and m[0] < m[1] and m[0] <= TRACK_SKIP and not on_limit:
         return Event("tracked", 0.0, value=float(m[0]))
-    for k in range(1, k_end):
-        if m[k] <= m[k - 1] and m[k] < m[k + 1] and m[k] <= TRACK_SKIP:
-            res = _minimize(f, tau[k - 1], tau[k + 1], 1e-15 * max(tau[-1], 1e-300))
-            val, x = (res.fun - CROSS_TOL / 2, float(res.x))
-            if val > m[k]:
-                val, x = m[k], tau[k]
-            return Event("tracked", x, value=float(val))
-    return None
+    if k_end < 2:
+        return None
+    mid = m[1:k_end]
+    hits = np.flatnonzero((mid <= m[:k_end - 1]) & (mid < m[2:k_end + 1]) & (mid <= TRACK_SKIP))
+    if hits.size == 0:
+        return None
+    k = int(hits[0]) + 1
+    res = _minimize(f, tau[k - 1], tau[k + 1], 1e-15 * max(tau[-1], 1e-300))
+    val, x = (res.fun - CROSS_TOL / 2, float(res.x))
+    if val > m[k]:
+        val, x = m[k], tau[k]
+    return Event("tracked", x, value=float(val))
 
 
 def _event_of(model: SpanModel, vlabels: list[str], nsw: int, col: int, root: float) -> Event:
