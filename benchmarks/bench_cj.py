@@ -6,6 +6,7 @@ difference to the independent shooting reference (``feedplan.reference``). Cases
 greedy construction cannot resolve are reported with the planner's reason.
 
 Run:  .venv/bin/python benchmarks/bench_cj.py [--repeats 7] [--quick]
+(one untimed plan of Example 1 first: the first plan of a process pays for imports).
 The issue's target: Example 1 under 50 ms (median).
 """
 
@@ -43,11 +44,13 @@ CASES = [
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=7)
-    ap.add_argument("--quick", action="store_true", help="Example 1 only, 3 repeats")
+    ap.add_argument("--quick", action="store_true", help="Example 1 only, 25 repeats")
     args = ap.parse_args()
     cases = CASES[:1] if args.quick else CASES
-    repeats = 3 if args.quick else args.repeats
+    repeats = 25 if args.quick else args.repeats
     from feedplan.reference import reference_time
+
+    fp.plan(EX1, CASES[0][2])  # warm-up: the first plan of a process pays for imports
 
     print(f"{'case':40s} {'T [s]':>12s} {'vs shooting':>12s} {'median plan [ms]':>17s} "
           f"{'worst [ms]':>11s}")
