@@ -119,7 +119,9 @@ class Plan:
             [np.linspace(s.t_start, s.t_end, points_per_segment) for s in self.segments]
         )
         u, s, w, z = self.state_at_time(ts)
-        _, _, acc, jerk, feed = axis_kinematics(self.path, u, s, w, z)
+        with np.errstate(invalid="ignore", over="ignore"):  # (the jerk here is not used:
+            # an FP_CA plan's z is infinite where its u-ddot jumps; see below for FP_CJ)
+            _, _, acc, _, feed = axis_kinematics(self.path, u, s, w, z)
         dim = self.path.dim
         out: dict[str, Any] = {}
         if self.limits.vmax is not None:

@@ -327,7 +327,7 @@ class _Span:
         q = np.full(n, np.inf)
         dq = np.zeros(n)
         w_acc = np.zeros(n)
-        with np.errstate(divide="ignore", invalid="ignore"):
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
             for k in range(self.dim):
                 for m in range(k + 1, self.dim):
                     Dkm = x2[:, k] * x1[:, m] - x2[:, m] * x1[:, k]
@@ -363,7 +363,7 @@ class _Span:
     def _w_bounds(self, D: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(w_lo, w_hi) from every axis at s^2 = q, shape (n,) each."""
         x1, x2 = D[1], D[2]
-        with np.errstate(divide="ignore", invalid="ignore"):
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
             base = -x2 * q[:, None] / x1
             half = self.A[None, :] / np.abs(x1)
             lo = np.where(x1 != 0, base - half, -np.inf)
@@ -466,7 +466,7 @@ class _Span:
         k = arc.axis
         x1, x2, x3 = D[1][:, k], D[2][:, k], D[3][:, k]
         sig = _rownorm(D[1])
-        with np.errstate(divide="ignore", invalid="ignore"):
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
             return np.where(np.abs(x1) > _ZERO_INERTIA_RTOL * sig, (arc.a - x2 * q) / x1,
                             -x3 * q / (3 * x2))
 
