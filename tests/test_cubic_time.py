@@ -11,7 +11,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from feedplan._cubic_time import time_at_position
+import feedplan as fp
+from feedplan._cubic_time import axis_displacement, axis_velocity, time_at_position
 from feedplan._roots import solve_monotone
 
 
@@ -127,3 +128,23 @@ def test_stall_end_is_resolved_or_reported():
     bound = np.sqrt(8 * np.finfo(float).eps * abs(x0) / a_end) + 1e-15
     assert np.all(np.abs(tau - t_true)[ok] <= bound)
     assert ok[:-1].all()  # only the stall point itself may be left to the iteration
+
+
+def test_the_arc_and_the_closed_form_evaluate_one_cubic():
+    """AxisMotionArc.position / .velocity (written out for the scalar solves) and the
+    closed form's axis_displacement / axis_velocity are the same expressions: equal bit
+    for bit at floats and at arrays."""
+    from feedplan.arcs import AxisMotionArc, State
+
+    rng = np.random.default_rng(7)
+    path = fp.Polynomial([[0.0, 1.0]])
+    for _ in range(200):
+        x0, v0, a0 = (float(q) for q in rng.normal(size=3) * [50.0, 30.0, 800.0])
+        j = float(rng.choice([-1.0, 1.0]) * 10.0 ** rng.uniform(2, 6))
+        arc = AxisMotionArc(path, "+Jx", 0.0, 0.1, 0.0, 1.0, State(0, 0, 0), State(1, 0, 0),
+                            axis=0, x0=x0, v0=v0, a0=a0, j=j)
+        t = rng.uniform(0.0, 0.1, 17)
+        assert np.array_equal(arc.position(t), x0 + axis_displacement(v0, a0, j, t))
+        assert np.array_equal(arc.velocity(t), axis_velocity(v0, a0, j, t))
+        assert arc.position(float(t[0])) == x0 + axis_displacement(v0, a0, j, float(t[0]))
+        assert arc.velocity(float(t[0])) == axis_velocity(v0, a0, j, float(t[0]))

@@ -24,6 +24,16 @@ import numpy as np
 _EPS = float(np.finfo(float).eps)
 
 
+def axis_displacement(v0: float, a0: float, j: float, t):
+    """x(t) - x0 of the axis cubic, at a float or an array of local times t."""
+    return t * (v0 + t * (a0 / 2 + t * j / 6))
+
+
+def axis_velocity(v0: float, a0: float, j: float, t):
+    """x'(t) of the axis cubic, at a float or an array of local times t."""
+    return v0 + t * (a0 + t * j / 2)
+
+
 def time_at_position(x0: float, v0: float, a0: float, j: float, duration: float,
                      x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Local times tau in [0, duration] at which x0 + v0 tau + a0 tau^2/2 + j tau^3/6 = x.
@@ -58,19 +68,19 @@ def time_at_position(x0: float, v0: float, a0: float, j: float, duration: float,
         # lowers the residual (near an end at rest the cubic is stationary and the
         # closed form is the better value; where a^2 >> 2 j v the closed form in a has
         # lost digits that the first step only partly restores)
-        res = tau * (v0 + tau * (a0 / 2 + tau * j / 6)) - d
+        res = axis_displacement(v0, a0, j, tau) - d
         for _ in range(2):
-            step = np.clip(tau - res / (v0 + tau * (a0 + tau * j / 2)), 0.0, duration)
-            res_step = step * (v0 + step * (a0 / 2 + step * j / 6)) - d
+            step = np.clip(tau - res / axis_velocity(v0, a0, j, tau), 0.0, duration)
+            res_step = axis_displacement(v0, a0, j, step) - d
             better = np.abs(res_step) < np.abs(res)
             tau = np.where(better, step, tau)
             res = np.where(better, res_step, res)
         # positions at the arc's ends are its ends (as the bracketed iteration has them:
         # at an end at rest the cube root's rounding is sqrt or cbrt of eps)
-        x_end = x0 + duration * (v0 + duration * (a0 / 2 + duration * j / 6))
+        x_end = x0 + axis_displacement(v0, a0, j, duration)
         tau = np.where(x == x0, 0.0, np.where(x == x_end, duration, tau))
         res = np.where((x == x0) | (x == x_end), 0.0, np.abs(res))
-        vel = np.abs(v0 + tau * (a0 + tau * j / 2))
+        vel = np.abs(axis_velocity(v0, a0, j, tau))
     # the residual an exact root leaves: the cubic's rounding, and the iteration's step
     scale = (np.abs(x0) + np.abs(x) + tau * (abs(v0) + tau * (abs(a0) / 2 + tau * abs(j) / 6)))
     ok = np.isfinite(res) & (res <= 8 * _EPS * scale + 2e-15 * vel)
@@ -84,8 +94,7 @@ def _jerk_arc_time(v0: float, a0: float, j: float, duration: float,
     c1 = 2.0 * j * v0 - a0 * a0
     # a^3 + 3 c1 a + q = 0; with S = -q / 2 the real root where c1 >= 0 is
     # w - c1 / w, w = cbrt(S + sign(S) sqrt(S^2 + c1^3))
-    half_q = 3.0 * j * j * (-d) + a0 * (a0 * a0 - 3.0 * j * v0)
-    S = -half_q
+    S = 3.0 * j * j * d - a0 * (a0 * a0 - 3.0 * j * v0)
     a_end = a0 + j * duration
     disc = S * S + c1 ** 3
     r = np.sqrt(np.maximum(disc, 0.0))

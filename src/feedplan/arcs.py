@@ -154,7 +154,12 @@ class AxisMotionArc(Segment):
         return c
 
     def position(self, t):
-        """Axis position at local time t (a float or an array): the axis cubic."""
+        """Axis position at local time t (a float or an array): the axis cubic.
+
+        (The expressions of ``_cubic_time.axis_displacement`` and ``axis_velocity``,
+        written out: the scalar root solves call these a few thousand times per plan,
+        and a call through them costs 2 % of Example 1's instructions; the tests hold
+        them equal bit for bit.)"""
         return self.x0 + t * (self.v0 + t * (self.a0 / 2 + t * self.j / 6))
 
     def velocity(self, t):
