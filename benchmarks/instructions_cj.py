@@ -1,7 +1,9 @@
 """Instructions per FP_CJ plan of Example 1, counted by valgrind's callgrind.
 
-Planning times on a shared machine vary by 20-50 % from run to run; the number of
-instructions a plan executes does not (to 0.1 %). Each source tree given is counted in
+Planning times on a shared machine vary by 20-50 % from run to run with the load; the
+number of instructions a plan executes does not depend on the load and varies by about
+1.5 % between runs of the same code (324-332 M on Example 1 at e173051: hash seeds and
+memory layout). Each source tree given is counted in
 a child process that plans Example 1 once (a warm-up) and then N times, minus the same
 process with no timed plans; the first tree is the reference of the ratios.
 
