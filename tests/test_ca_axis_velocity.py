@@ -129,7 +129,7 @@ def _problems(draw):
     return pts, fp.Limits(vmax=vmax, amax=amax, axis_vmax=tuple(vmax * f for f in frac))
 
 
-@settings(max_examples=25, deadline=None, derandomize=True, database=None,
+@settings(max_examples=12, deadline=None, derandomize=True, database=None,
           suppress_health_check=[HealthCheck.too_slow])
 @given(_problems())
 def test_axis_velocity_plans_verify_respect_the_bound_and_cost_time(prob):

@@ -30,14 +30,12 @@ def _fingerprint(plan) -> str:
 def test_same_inputs_same_plan_in_process(case):
     path, lim, method = CASES[case]
     a = feedplan.plan(path, lim, method=method)
-    b = feedplan.plan(path, lim, method=method)
-    assert _fingerprint(a) == _fingerprint(b)
-    assert a.total_time.hex() == b.total_time.hex()
-    # a rebuilt path and limits (from their JSON) give the same plan too
+    # planned again from a rebuilt path and limits (from their JSON): the same plan
     path2 = feedplan.path_from_dict(json.loads(json.dumps(feedplan.path_to_dict(path))))
     lim2 = Limits.from_dict(json.loads(json.dumps(lim.to_dict())))
     c = feedplan.plan(path2, lim2, method=method)
     assert _fingerprint(c) == _fingerprint(a)
+    assert a.total_time.hex() == c.total_time.hex()
 
 
 _CHILD = """

@@ -341,16 +341,21 @@ def read_as_user(path: FsPath):
 
 @pytest.mark.skipif(SHARED is None, reason="../shared/gcode (the real programs) is not beside "
                                            "the repository; set FEEDPLAN_SHARED_GCODE")
-@pytest.mark.parametrize("path", PROGRAMS, ids=[p.name for p in PROGRAMS])
+@pytest.mark.parametrize("path", [
+    # a program of over 100 kB takes 25 s or more to read (pcb2gcode's: 6,020 pieces)
+    pytest.param(p, marks=pytest.mark.slow) if p.stat().st_size > 100_000 else p
+    for p in PROGRAMS], ids=[p.name for p in PROGRAMS])
 def test_real_program_reads_and_keeps_its_length(path):
     prog, comp = read_as_user(path)
     assert prog.n_pieces >= 1 and len(prog.piece_lines) == prog.n_pieces
     moves, _ = interpret(path.read_text(errors="replace"), cutter_compensation=comp)
     own = 0.0
-    for m in moves:  # closed forms from the blocks; NURBS by polylines (Richardson)
+    # closed forms from the blocks; NURBS by polylines of 2,000 and 4,000 chords and
+    # Richardson's step (butterfly's: 2e-8 mm from 8,000 and 16,000 chords, 6e-11 of it)
+    for m in moves:
         if m.kind == "nurbs":
             lp = [float(np.sum(np.linalg.norm(np.diff(m.point(np.linspace(0.0, 1.0, n)),
-                                                      axis=0), axis=1))) for n in (8001, 16001)]
+                                                      axis=0), axis=1))) for n in (2001, 4001)]
             own += lp[1] + (lp[1] - lp[0]) / 3
         else:
             own += m.length

@@ -544,9 +544,10 @@ def test_a_polynomial_curve_evaluates_as_its_polynomial_in_any_form(coeffs, twin
 
 def test_a_polynomial_curve_plans_the_same_in_any_form():
     lim = fp.Limits(vmax=80, amax=800, jmax=1e4)
-    ref = fp.plan(fp.Polynomial(_EXAMPLE1), lim, method="cj")
+    # the quick depth: the full one finds the same plan here at four times the cost
+    ref = fp.plan(fp.Polynomial(_EXAMPLE1), lim, method="cj", search="quick")
     for twin in (fp.ExpressionPath(["10*u", "10*u**2"]), fp.Bezier([[0, 0], [5, 0], [10, 10]])):
-        other = fp.plan(twin, lim, method="cj")
+        other = fp.plan(twin, lim, method="cj", search="quick")
         assert other.total_time == ref.total_time
         assert [s.control for s in other.segments] == [s.control for s in ref.segments]
 

@@ -409,6 +409,14 @@ def test_cj_fixed_bezier_against_ca_and_verify():
     check_continuous(plan)
     ca, _ = plan_or_reason(spec, (80.0, (800.0, 800.0), None), "ca")
     assert plan.total_time >= ca.total_time
+
+
+@pytest.mark.slow  # three more FP_CJ plans of 6-10 s each
+def test_cj_fixed_bezier_scaling_and_tightening():
+    spec = ("bezier", [[0.0, 0.0], [10 / 3, 0.0], [20 / 3, 10 / 3], [10.0, 10.0]])
+    lspec = (80.0, (800.0, 800.0), (1e4, 1e4))
+    plan, reason = plan_or_reason(spec, lspec, "cj")
+    assert plan is not None, reason
     # tightening J_y (the paper's limiting axis) and V never shortens the plan
     for f in ({("j", 1): 0.8}, {"v": 0.7}):
         tight, reason = plan_or_reason(spec, lspec, "cj", f=f)

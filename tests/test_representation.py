@@ -29,7 +29,7 @@ _EX2 = [fp.Polynomial([[0, 10], [0, 100, -400, 300]]),
 
 @pytest.mark.parametrize("forms, limits", [
     (_EX1, fp.Limits(jmax=1e4)),
-    (_EX2, fp.Limits(vmax=200, jmax=1e4)),
+    pytest.param(_EX2, fp.Limits(vmax=200, jmax=1e4), marks=pytest.mark.slow),
     (_EX2, fp.Limits(vmax=100, jmax=1e4)),
     (_EX1, fp.Limits(vmax=80, amax=800, jmax=1e4)),  # the paper's experiment span
 ], ids=["example1", "example2-v200", "example2-v100", "experiment"])

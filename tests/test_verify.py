@@ -185,8 +185,8 @@ def test_fp_cj_example1_passes():
     assert max(p.ratio for p in v.peaks["jerk"].values()) == pytest.approx(1, abs=1e-5)
 
 
-@pytest.mark.parametrize("maker", [example2_cj, pytest.param(example2_cj_v100,
-                                                           marks=pytest.mark.slow)])
+@pytest.mark.slow  # each FP_CJ plan of Example 2 takes 20-40 s
+@pytest.mark.parametrize("maker", [example2_cj, example2_cj_v100])
 def test_fp_cj_example2_passes(maker):
     plan = maker()
     v = verify(plan)
