@@ -18,6 +18,7 @@ from feedplan import (
     Arc,
     Bezier,
     BSpline,
+    Composite,
     ExpressionPath,
     Helix,
     InvalidInputError,
@@ -480,15 +481,24 @@ def _fast_paths():
     rng = np.random.default_rng(7)
     pts, knots = _random_spline(rng, n=9, degree=3)
     from feedplan.planners._reverse import ReversedPath
+    from feedplan.planners._view import SpanView
 
     poly = Polynomial([[0, 10, 0.5], [0, 100, -400, 300], [1, -2, 3, -4, 5]])
     bs = BSpline(pts, 3, knots)
+    nurbs = BSpline(pts, 3, knots, weights=rng.uniform(0.5, 2.0, len(pts)))
+    # a program's span of one piece, as FP_CJ plans it (pieces 1 and 2 of the chain)
+    start = nurbs.evaluate(1.0)
+    turn = start + [0.0, 4.0, 0.0]
+    chain = Composite([nurbs, Line(start, turn), Helix(turn - [5.0, 0.0, 0.0], 5.0, 1.0, 0.3)])
+    arc = Arc([1.0, -2.0], 5.0, 0.3, 2.0)
+    e = chain._edges
     return [poly, bs, BSpline(pts, 2), ReversedPath(poly, 0.2, 0.9), ReversedPath(bs, 0.0, 1.0),
-            BSpline(pts, 3, knots, weights=rng.uniform(0.5, 2.0, len(pts))),
-            Bezier(rng.normal(size=(6, 3)) * 10), Bezier([[0, 0], [10, 0], [0, 10], [10, 10]])]
+            nurbs, Bezier(rng.normal(size=(6, 3)) * 10),
+            Bezier([[0, 0], [10, 0], [0, 10], [10, 10]]),
+            SpanView(chain, 0.25 * e[1], 0.75 * e[1]), SpanView(chain, e[2], e[3]), arc]
 
 
-@pytest.mark.parametrize("index", range(8))
+@pytest.mark.parametrize("index", range(11))
 def test_fast_evaluation_forms_equal_the_array_form_bit_for_bit(index):
     # reference: the array evaluation (_evaluate of all axes, one order at a time); the
     # planner's one-axis, one-point and all-orders forms must round exactly as it does,

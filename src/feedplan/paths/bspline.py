@@ -142,6 +142,15 @@ class BSpline(Path):
                 self._coef.append(np.zeros_like(c))
             else:
                 self._coef.append(c[:, :-1] * np.arange(q, 0, -1)[None, :, None])
+        # orders 0..3 in one table, the lower powers' rows padded with leading zeros
+        # (a Horner step 0 x + c is c exactly): one gather per call for all orders
+        P = self._coef[0].shape[1]
+        self._coef_all = np.zeros((starts.size, 4, P, hom.shape[1]))
+        for k, c in enumerate(self._coef):
+            self._coef_all[:, k, P - c.shape[1]:] = c
+        # and per axis with the weight (a NURBS's one-axis evaluations)
+        self._coef_axis = ([np.ascontiguousarray(self._coef_all[..., [k, -1]])
+                            for k in range(self.dim)] if self.weights is not None else [])
         # the same tables as floats, [order][interval][axis] -> powers from the highest
         # (the planner's single-point evaluations, without numpy's per-call cost)
         self._starts_list = self._starts.tolist()
@@ -165,8 +174,10 @@ class BSpline(Path):
         i = np.searchsorted(self._starts, ur, side="left" if side == "left" else "right") - 1
         return np.clip(i, 0, len(self._starts) - 1)
 
-    def _homogeneous(self, u: np.ndarray, order: int, side: str) -> np.ndarray:
-        i = self._interval(u, side)
+    def _homogeneous(self, u: np.ndarray, order: int, side: str,
+                     i: np.ndarray | None = None) -> np.ndarray:
+        if i is None:
+            i = self._interval(u, side)
         c = self._coef[order]  # (m, q + 1, D); gather one power at a time (memory n x D)
         x = (u - self._starts[i])[:, None]
         out = c[i, 0].astype(np.result_type(u, float))
@@ -181,7 +192,7 @@ class BSpline(Path):
 
     def _evaluate_axis(self, u: float, order: int, side: str, k: int) -> float:
         if self.weights is not None:
-            return super()._evaluate_axis(u, order, side, k)
+            return self._rational_at(u, side, order, k)[order][0]
         i = self._interval_at(u, side)
         x = u - self._starts_list[i]
         row = self._coef_lists[order][i][k]
@@ -192,7 +203,7 @@ class BSpline(Path):
 
     def _derivatives_at(self, u: float, side: str) -> list[list[float]]:
         if self.weights is not None:
-            return super()._derivatives_at(u, side)
+            return self._rational_at(u, side, 3, None)
         i = self._interval_at(u, side)
         x = u - self._starts_list[i]
         out = []
@@ -208,7 +219,7 @@ class BSpline(Path):
 
     def _evaluate_axes(self, u: np.ndarray, order: int, side: str, k: int) -> np.ndarray:
         if self.weights is not None:
-            return super()._evaluate_axes(u, order, side, k)
+            return self._rational(u, side, order, axis=k)[order][:, 0]
         i = self._interval(u, side)
         c = self._coef[order][:, :, k]
         x = u - self._starts[i]
@@ -227,16 +238,53 @@ class BSpline(Path):
             return np.stack([self._homogeneous(u, k, side) for k in range(4)])
         return self._rational(u, side, 3)
 
-    def _rational(self, u: np.ndarray, side: str, kmax: int) -> np.ndarray:
-        """NURBS derivatives of order 0..kmax by Leibniz's rule; shape (kmax + 1, n, dim)."""
-        h = [self._homogeneous(u, k, side) for k in range(kmax + 1)]
+    def _rational(self, u: np.ndarray, side: str, kmax: int,
+                  axis: int | None = None) -> np.ndarray:
+        """NURBS derivatives of order 0..kmax by Leibniz's rule; shape (kmax + 1, n, dim),
+        or (kmax + 1, n, 1) of one ``axis`` (each axis's recursion is its own, so the
+        one-axis values are the all-axes ones exactly)."""
+        i = self._interval(u, side)
+        table = self._coef_all if axis is None else self._coef_axis[axis]
+        c = table[i][:, :kmax + 1]  # (n, orders, powers, axes and the weight)
+        x = (u - self._starts[i])[:, None, None]
+        h = c[:, :, 0].astype(np.result_type(u, float))  # _homogeneous's Horner
+        for j in range(1, c.shape[2]):
+            h = h * x + c[:, :, j]
         r: list[np.ndarray] = []
         for k in range(kmax + 1):
-            acc = h[k][:, :-1].copy()
+            acc = h[:, k, :-1].copy()
             for j in range(1, k + 1):
-                acc -= comb(k, j) * h[j][:, -1:] * r[k - j]
-            r.append(acc / h[0][:, -1:])
+                acc -= comb(k, j) * h[:, j, -1:] * r[k - j]
+            r.append(acc / h[:, 0, -1:])
         return np.stack(r)
+
+    def _rational_at(self, u: float, side: str, kmax: int,
+                     axis: int | None) -> list[list[float]]:
+        """:meth:`_rational` at one float u, in floats with the same roundings: per order
+        the list of every axis's value (or of ``axis``'s alone)."""
+        i = self._interval_at(u, side)
+        x = u - self._starts_list[i]
+        axes = range(self.dim) if axis is None else (axis,)
+        h = []  # per order: the homogeneous numerators of ``axes``, then the weight
+        for table in self._coef_lists[:kmax + 1]:
+            vals = []
+            for row in [table[i][a] for a in axes] + [table[i][-1]]:
+                acc = row[0]
+                for ci in row[1:]:
+                    acc = acc * x + ci
+                vals.append(acc)
+            h.append(vals)
+        w0 = h[0][-1]
+        r: list[list[float]] = []
+        for k in range(kmax + 1):
+            out = []
+            for a in range(len(axes)):
+                acc = h[k][a]
+                for j in range(1, k + 1):
+                    acc -= comb(k, j) * h[j][-1] * r[k - j][a]
+                out.append(acc / w0)
+            r.append(out)
+        return r
 
     # ------------------------------------------------------------------ serialization
     def to_dict(self) -> dict[str, Any]:

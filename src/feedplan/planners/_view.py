@@ -75,6 +75,9 @@ class SpanView(Path):
             r = self._v1 - self._v0
             v = np.clip(self._v0 + r * np.clip(x, 0.0, 1.0), 0.0, 1.0)
             p = self.pieces[0]
+            if orders == (0, 1, 2, 3):  # (each family's all-orders form rounds as its
+                d = p._derivatives(v, side)  # one-order forms: test_paths)
+                return np.stack([d[k] * r**k for k in orders])
             return np.stack([p._evaluate(v, k, side) * r**k for k in orders])
         u = self._global(np.real(x)) + (1j * self.scale * np.imag(x) if np.iscomplexobj(x)
                                         else 0.0)
@@ -92,6 +95,32 @@ class SpanView(Path):
 
     def _evaluate(self, u: np.ndarray, order: int, side: str) -> np.ndarray:
         return self._derivs(u, side, (order,))[0]
+
+    # the planner's float forms on a one-piece view: the piece's own, through the same
+    # affine map and scaling as _derivs (the same roundings)
+    def _piece_at(self, x: float) -> float:
+        r = self._v1 - self._v0
+        return min(max(self._v0 + r * min(max(x, 0.0), 1.0), 0.0), 1.0)
+
+    def _evaluate_axis(self, u: float, order: int, side: str, k: int) -> float:
+        if len(self.pieces) != 1:
+            return super()._evaluate_axis(u, order, side, k)
+        r = self._v1 - self._v0
+        return self.pieces[0]._evaluate_axis(self._piece_at(u), order, side, k) * r**order
+
+    def _derivatives_at(self, u: float, side: str) -> list[list[float]]:
+        if len(self.pieces) != 1:
+            return super()._derivatives_at(u, side)
+        r = self._v1 - self._v0
+        d = self.pieces[0]._derivatives_at(self._piece_at(u), side)
+        return [[q * r**k for q in row] for k, row in enumerate(d)]
+
+    def _evaluate_axes(self, u: np.ndarray, order: int, side: str, k: int) -> np.ndarray:
+        if len(self.pieces) != 1 or np.iscomplexobj(u):
+            return super()._evaluate_axes(u, order, side, k)
+        r = self._v1 - self._v0
+        v = np.clip(self._v0 + r * np.clip(u, 0.0, 1.0), 0.0, 1.0)
+        return self.pieces[0]._evaluate_axes(v, order, side, k) * r**order
 
     def _derivatives(self, u: np.ndarray, side: str) -> np.ndarray:
         return self._derivs(u, side, (0, 1, 2, 3))
