@@ -171,8 +171,9 @@ class BSpline(Path):
     # ------------------------------------------------------------------ evaluation
     def _interval(self, u: np.ndarray, side: str) -> np.ndarray:
         ur = np.real(u)
+        # (searchsorted gives 0 .. m, so only the lower end needs clipping)
         i = np.searchsorted(self._starts, ur, side="left" if side == "left" else "right") - 1
-        return np.clip(i, 0, len(self._starts) - 1)
+        return np.maximum(i, 0, out=i)
 
     def _homogeneous(self, u: np.ndarray, order: int, side: str,
                      i: np.ndarray | None = None) -> np.ndarray:
@@ -245,7 +246,7 @@ class BSpline(Path):
         one-axis values are the all-axes ones exactly)."""
         i = self._interval(u, side)
         table = self._coef_all if axis is None else self._coef_axis[axis]
-        c = table[i][:, :kmax + 1]  # (n, orders, powers, axes and the weight)
+        c = table[i, :kmax + 1]  # (n, orders, powers, axes and the weight)
         x = (u - self._starts[i])[:, None, None]
         h = c[:, :, 0].astype(np.result_type(u, float))  # _homogeneous's Horner
         for j in range(1, c.shape[2]):

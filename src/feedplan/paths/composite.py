@@ -20,10 +20,8 @@ import numpy as np
 
 from ..errors import InvalidInputError
 from ..tolerances import DERIVATIVE_JUMP_RTOL, POSITION_GAP_TOL, TANGENT_GAP_TOL
+from ._batch import PieceBatch, groups_by_piece
 from .base import Path, checked_arc_length, continuity_order
-
-#: Rows per batch of the vectorized Bezier evaluation (bounds its temporary memory).
-_BEZIER_CHUNK = 1 << 16
 
 
 @dataclass(frozen=True)
@@ -219,64 +217,14 @@ class Composite(Path):
 
     # ------------------------------------------------------------------ evaluation
     def _build_batches(self) -> None:
-        """Parameter tables for evaluating all pieces at once, grouped by family.
-
-        Lines and arcs/helices share one closed form, evaluated for every sample with
-        no mask: r = C + f cos(th) e_a + f sin(th) e_b + LIN v with th = a0 + dth v and
-        f = R (a line has R = dth = 0 and LIN = p1 - p0; an arc has LIN = rise along
-        its normal axis, zero for a planar Arc). Its derivatives replace (cos, sin) by
-        their k-th derivatives and f by R dth^k. The in-plane terms are written to one
-        axis each (``_ax_a``, ``_ax_b``), so every sample costs a few scalar products
-        whatever its family. Bezier pieces in power form (degree <= 5, see
-        :class:`~feedplan.paths.polynomial.Bezier`) are evaluated by one batched Horner
-        over their power coefficients, zero-padded at the high powers (a leading zero
-        only adds 0 * v + 0, so each value is bit for bit the piece's own); other
-        families by a loop over the pieces present. The coefficients of those pieces
-        are zero in the closed form, which then leaves zeros in their rows before they
-        are overwritten.
-        """
-        from .polynomial import Bezier
-        from .primitives import Line, _Circular
-
-        n, dim = self.n_pieces, self.dim
-        self._kind = np.zeros(n, dtype=np.int8)  # 0 generic, 1 line, 2 circular, 3 Bezier
-        self._cf_c = np.zeros((n, dim))  # C
-        self._cf_lin = np.zeros((n, dim))  # LIN
-        self._cf_r = np.zeros(n)  # R
-        self._cf_a0 = np.zeros(n)
-        self._cf_dth = np.zeros(n)
-        self._ax_a = np.zeros(n, dtype=np.intp)
-        self._ax_b = np.full(n, min(1, dim - 1), dtype=np.intp)
-        for i, p in enumerate(self.pieces):
-            if type(p) is Line:
-                self._kind[i] = 1
-                self._cf_c[i], self._cf_lin[i] = p.p0, p._delta
-            elif isinstance(p, _Circular):
-                self._kind[i] = 2
-                self._cf_c[i] = p._c
-                self._cf_r[i], self._cf_a0[i], self._cf_dth[i] = p._R, p._a0, p._dth
-                self._ax_a[i], self._ax_b[i] = p._axes[0], p._axes[1]
-                if len(p._axes) == 3:
-                    self._cf_lin[i, p._axes[2]] = p._rise
-            elif type(p) is Bezier and p._power is not None:
-                self._kind[i] = 3
+        """The pieces' batch tables (:class:`~feedplan.paths._batch.PieceBatch`)."""
+        self._batch = PieceBatch(self.pieces, self.dim)
         # pieces whose arc length is not L_i v (everything but lines and arcs)
-        self._variable_speed = (self._kind == 0) | (self._kind == 3)
-        self._has_other = bool(np.any(self._variable_speed))
-        # Bezier pieces: their power coefficients per order, stacked (n, dim, width)
-        bez = np.nonzero(self._kind == 3)[0]
-        self._bez_power: list[np.ndarray] = []
-        for order in range(4):
-            width = max((self.pieces[i]._power._derived[order].shape[1] for i in bez), default=1)
-            table = np.zeros((n, dim, width))
-            for i in bez:
-                c = self.pieces[i]._power._derived[order]
-                table[i, :, :c.shape[1]] = c
-            self._bez_power.append(table)
+        self._variable_speed = self._batch.variable_speed
         # piece lookup table: bucket b = floor(u G) of [0, 1]; where no edge falls in
         # [b / G, (b + 1) / G] the piece is known without a search (G a power of two,
         # so u G and b / G are exact)
-        G = 1 << int(min(22, max(10, math.ceil(math.log2(8 * n)))))
+        G = 1 << int(min(22, max(10, math.ceil(math.log2(8 * self.n_pieces)))))
         grid = np.arange(G + 1, dtype=float) / G
         self._lut_g = G
         self._lut = {side: np.searchsorted(self._edges, grid, side=side)
@@ -294,59 +242,12 @@ class Composite(Path):
             if len(orders) == 4:
                 return p._derivatives(v1, side) / (w1 ** np.arange(4))[:, None, None]
             return np.stack([p._evaluate(v1, k, side) / w1**k for k in orders])
-        n, dim = u.size, self.dim
-        out = np.empty((len(orders), n, dim), dtype=dtype)
         w = self._width.take(idx)
         v = (u - self._edges.take(idx)) / w
         vr = np.clip(np.real(v), 0.0, 1.0)
         v = vr + 1j * np.imag(v) if np.iscomplexobj(v) else vr
         scale = {k: w**-k for k in set(orders) | {1}}
-        # lines and arcs (and zeros for the other families), every row at once
-        R = self._cf_r.take(idx)
-        dth = self._cf_dth.take(idx)
-        th = self._cf_a0.take(idx) + dth * v
-        c, sn = np.cos(th), np.sin(th)
-        rows = np.arange(n) * dim
-        fa = rows + self._ax_a.take(idx)
-        fb = rows + self._ax_b.take(idx)
-        lin = self._cf_lin.take(idx, axis=0)
-        for j, k in enumerate(orders):
-            o = out[j]
-            flat = o.reshape(-1)
-            o.fill(0.0)
-            f = R * dth**k * scale[k] if k else R
-            rot = [(c, sn), (-sn, c), (-c, -sn), (sn, -c)][k]
-            flat[fa] = f * rot[0]
-            flat[fb] = f * rot[1]
-            if k == 0:
-                o += lin * v[:, None]
-                o += self._cf_c.take(idx, axis=0)
-            elif k == 1:
-                o += lin * scale[1][:, None]
-        if not self._has_other:
-            return out
-        kind = self._kind.take(idx)
-        rows = np.nonzero(kind == 3)[0]
-        if rows.size:  # Bezier pieces: batched Horner in chunks (Polynomial's arithmetic)
-            for c0 in range(0, rows.size, _BEZIER_CHUNK):
-                r = rows[c0:c0 + _BEZIER_CHUNK]
-                i = idx[r]
-                t = v[r][:, None]
-                for j, k in enumerate(orders):
-                    c = self._bez_power[k][i].astype(dtype, copy=False)
-                    acc = np.zeros(c.shape[:2], dtype=dtype)
-                    for m in range(c.shape[2] - 1, -1, -1):
-                        acc = acc * t + c[:, :, m]
-                    out[j, r] = acc * scale[k][r, None]
-        for grp in self._groups(idx, kind == 0):  # other families: loop over pieces present
-            p = self.pieces[int(idx[grp[0]])]
-            if len(orders) == 4:
-                d = p._derivatives(v[grp], side)
-            else:
-                d = np.stack([p._evaluate(v[grp], k, side) for k in orders])
-            for j, k in enumerate(orders):
-                out[j, grp] = d[k if len(orders) == 4 else j] * scale[k][grp, None]
-        return out
+        return self._batch.evaluate(idx, v, side, orders, scale, dtype)
 
     def _evaluate(self, u: np.ndarray, order: int, side: str) -> np.ndarray:
         return self._derivs_by_piece(u, side, (order,))[0]
@@ -376,14 +277,7 @@ class Composite(Path):
             out[grp] = self._cum_length[i] + self.pieces[i].arc_length_at(v[grp])
         return out.reshape(uu.shape) if uu.ndim else out[0]
 
-    @staticmethod
-    def _groups(idx: np.ndarray, mask: np.ndarray) -> list[np.ndarray]:
-        """Positions where ``mask`` holds, grouped by piece index (sorted, stable)."""
-        rows = np.nonzero(mask)[0]
-        if rows.size == 0:
-            return []
-        order = rows[np.argsort(idx[rows], kind="stable")]
-        return np.split(order, np.flatnonzero(np.diff(idx[order])) + 1)
+    _groups = staticmethod(groups_by_piece)
 
     def u_at_arc_length(self, s: Any) -> np.ndarray:
         L = self.length

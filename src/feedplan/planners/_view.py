@@ -15,8 +15,14 @@ import numpy as np
 
 from ..arcs import segment_from_dict
 from ..errors import InvalidInputError
+from ..paths._batch import PieceBatch
 from ..paths.base import Path, checked_arc_length
 from ..paths.composite import Composite
+
+
+def _clip01(x: np.ndarray) -> np.ndarray:
+    """np.clip(x, 0, 1) as the same values, without np.clip's per-call cost."""
+    return np.minimum(np.maximum(x, 0.0), 1.0)
 
 
 class SpanView(Path):
@@ -52,6 +58,7 @@ class SpanView(Path):
         w0 = self._width[0]
         self._v0 = float(np.clip((self.a - self._edges[0]) / w0, 0.0, 1.0))
         self._v1 = float(np.clip((self.b - self._edges[0]) / w0, 0.0, 1.0))
+        self._batch = PieceBatch(self.pieces, self.dim) if len(self.pieces) > 1 else None
         self._s0 = self._arc_at_global(np.array([self.a]))[0]
         self._s1 = self._arc_at_global(np.array([self.b]))[0]
 
@@ -73,25 +80,33 @@ class SpanView(Path):
     def _derivs(self, x: np.ndarray, side: str, orders: tuple[int, ...]) -> np.ndarray:
         if len(self.pieces) == 1 and not np.iscomplexobj(x):  # one piece: affine map only
             r = self._v1 - self._v0
-            v = np.clip(self._v0 + r * np.clip(x, 0.0, 1.0), 0.0, 1.0)
+            v = _clip01(self._v0 + r * _clip01(x))
             p = self.pieces[0]
             if orders == (0, 1, 2, 3):  # (each family's all-orders form rounds as its
                 d = p._derivatives(v, side)  # one-order forms: test_paths)
                 return np.stack([d[k] * r**k for k in orders])
             return np.stack([p._evaluate(v, k, side) * r**k for k in orders])
+        # several pieces: all at once, through the batch tables of the view's pieces
         u = self._global(np.real(x)) + (1j * self.scale * np.imag(x) if np.iscomplexobj(x)
                                         else 0.0)
-        out = np.empty((len(orders), x.size, self.dim), dtype=np.result_type(x, float))
         idx = self._index(np.real(u), side)
-        for i in np.unique(idx):
-            m = idx == i
-            v = (u[m] - self._edges[i]) / self._width[i]
-            vr = np.clip(np.real(v), 0.0, 1.0)
+        if x.size == 1:  # one point (root finders): its piece alone
+            i = int(idx[0])
+            v = (u - self._edges[i]) / self._width[i]
+            vr = _clip01(np.real(v))
             v = vr + 1j * np.imag(v) if np.iscomplexobj(v) else vr
-            p = self.pieces[i]
-            for j, k in enumerate(orders):
-                out[j, m] = p._evaluate(v, k, side) * (self.scale / self._width[i]) ** k
-        return out
+            p, f1 = self.pieces[i], self.scale / self._width[i]
+            d = (p._derivatives(v, side) if orders == (0, 1, 2, 3)
+                 else [p._evaluate(v, k, side) for k in orders])
+            return np.stack([d[j] * f1**k for j, k in enumerate(orders)])
+        w = self._width.take(idx)
+        v = (u - self._edges.take(idx)) / w
+        vr = _clip01(np.real(v))
+        v = vr + 1j * np.imag(v) if np.iscomplexobj(v) else vr
+        f = self.scale / w
+        scale = {k: f**k for k in set(orders) | {1}}
+        return self._batch.evaluate(idx, v, side, orders, scale, np.result_type(x, float),
+                                    piece_first=True)
 
     def _evaluate(self, u: np.ndarray, order: int, side: str) -> np.ndarray:
         return self._derivs(u, side, (order,))[0]
@@ -119,7 +134,7 @@ class SpanView(Path):
         if len(self.pieces) != 1 or np.iscomplexobj(u):
             return super()._evaluate_axes(u, order, side, k)
         r = self._v1 - self._v0
-        v = np.clip(self._v0 + r * np.clip(u, 0.0, 1.0), 0.0, 1.0)
+        v = _clip01(self._v0 + r * _clip01(u))
         return self.pieces[0]._evaluate_axes(v, order, side, k) * r**order
 
     def _derivatives(self, u: np.ndarray, side: str) -> np.ndarray:
