@@ -69,7 +69,8 @@ def plan_span(path: Path, limits: Limits, u_a: float, u_b: float,
     -------
     segments : list of Segment
     diagnostics : dict
-        ``construction`` (``"cj"`` or ``"lp"``), ``time_cj`` [s] (None where FP_CJ gave
+        ``construction`` (``"cj"`` or ``"lp"``), ``guarded`` (True: the chosen plan
+        passed the final guard under ``limits``), ``time_cj`` [s] (None where FP_CJ gave
         up), ``time_lp`` [s] (None where the optimizer was not run or failed),
         ``cj_error`` and ``lp_error`` (the reason, or None), ``lp_lambda`` (the
         optimizer's certificate scaling, where it ran), and the chosen planner's own
@@ -134,7 +135,8 @@ def plan_span(path: Path, limits: Limits, u_a: float, u_b: float,
     assert chosen is not None  # (one of them is, by the test above)
     segs, own = chosen
     diag = dict(own)
-    diag.update(construction="cj" if take_cj else "lp", time_cj=t_cj, time_lp=t_lp,
+    diag.update(construction="cj" if take_cj else "lp", guarded=True, time_cj=t_cj,
+                time_lp=t_lp,
                 cj_error=cj_error, lp_error=lp_error,
                 lp_lambda=None if lp_res is None else lp_res[1].get("lambda"))
     return segs, diag

@@ -253,10 +253,15 @@ def _guard(path: Path, limits: Limits, segs: list, method: str, u_a: float, u_b:
 # ===================================================================== one span
 def _run_task(task: _Task) -> tuple:
     """Plan and guard one span: ``("ok", segments, diagnostics)`` or ``("failed", step,
-    u, reason)``. Runs in this process or in a worker; bad input still raises."""
+    u, reason)``. Runs in this process or in a worker; bad input still raises.
+
+    A method that chooses among candidate plans guards each one itself (:mod:`.auto`,
+    with these limits, path and span) and says so by ``diagnostics["guarded"] is
+    True``; its chosen plan is not checked a second time."""
     try:
         segs, diag = task.plan_span(task.path, task.limits, task.a, task.b, **task.options)
-        _guard(task.path, task.limits, segs, task.method, task.a, task.b, task.to_u)
+        if diag.get("guarded") is not True:
+            _guard(task.path, task.limits, segs, task.method, task.a, task.b, task.to_u)
     except InfeasibleError as exc:
         return ("failed", exc.step, None if exc.u is None else task.to_u(exc.u), str(exc))
     if task.is_view:  # the view is not sent back; the parent maps onto the path
