@@ -89,7 +89,8 @@ class SpanModel:
         on the whole piece and axis k's jerk there is zero too: only the run's two
         ends count, not every point inside it (each of which once cost a bounded
         minimization of scalar evaluations)."""
-        f = lambda u: float(self.path.evaluate(u, 1)[k])  # noqa: E731
+        # (the float form of path.evaluate(u, 1)[k], the same roundings)
+        f = lambda u: self.path._evaluate_axis(float(u), 1, "right", k)  # noqa: E731
         roots = []
         sgn = np.sign(d1k)
         for i in np.nonzero(sgn[:-1] * sgn[1:] < 0)[0]:

@@ -8,6 +8,7 @@ affinely onto [0, 1], so a plan on it maps back exactly (:func:`remap_segment`).
 
 from __future__ import annotations
 
+from bisect import bisect_left, bisect_right
 from dataclasses import fields
 from typing import Any
 
@@ -59,6 +60,7 @@ class SpanView(Path):
         self._v0 = float(np.clip((self.a - self._edges[0]) / w0, 0.0, 1.0))
         self._v1 = float(np.clip((self.b - self._edges[0]) / w0, 0.0, 1.0))
         self._batch = PieceBatch(self.pieces, self.dim) if len(self.pieces) > 1 else None
+        self._edges_list = self._edges.tolist()
         self._s0 = self._arc_at_global(np.array([self.a]))[0]
         self._s1 = self._arc_at_global(np.array([self.b]))[0]
 
@@ -117,15 +119,28 @@ class SpanView(Path):
         r = self._v1 - self._v0
         return min(max(self._v0 + r * min(max(x, 0.0), 1.0), 0.0), 1.0)
 
+    def _piece_of(self, x: float, side: str) -> tuple[int, float, Any]:
+        """Several pieces, one float x: (piece, its parameter, the chain-rule factor),
+        as _derivs computes them for a one-point array (the factor a numpy scalar, so
+        its powers round as there)."""
+        u = self.b if x >= 1.0 else (self.a if x <= 0.0 else self.a + self.scale * x)
+        find = bisect_left if side == "left" else bisect_right
+        i = min(max(find(self._edges_list, u) - 1, 0), len(self.pieces) - 1)
+        v = min(max((u - self._edges_list[i]) / self._width[i], 0.0), 1.0)
+        return i, float(v), self.scale / self._width[i]
+
     def _evaluate_axis(self, u: float, order: int, side: str, k: int) -> float:
         if len(self.pieces) != 1:
-            return super()._evaluate_axis(u, order, side, k)
+            i, v, f1 = self._piece_of(u, side)
+            return float(self.pieces[i]._evaluate_axis(v, order, side, k) * f1**order)
         r = self._v1 - self._v0
         return self.pieces[0]._evaluate_axis(self._piece_at(u), order, side, k) * r**order
 
     def _derivatives_at(self, u: float, side: str) -> list[list[float]]:
         if len(self.pieces) != 1:
-            return super()._derivatives_at(u, side)
+            i, v, f1 = self._piece_of(u, side)
+            d = self.pieces[i]._derivatives_at(v, side)
+            return [[float(q * f1**k) for q in row] for k, row in enumerate(d)]
         r = self._v1 - self._v0
         d = self.pieces[0]._derivatives_at(self._piece_at(u), side)
         return [[q * r**k for q in row] for k, row in enumerate(d)]
