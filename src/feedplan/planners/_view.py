@@ -113,8 +113,8 @@ class SpanView(Path):
     def _evaluate(self, u: np.ndarray, order: int, side: str) -> np.ndarray:
         return self._derivs(u, side, (order,))[0]
 
-    # the planner's float forms on a one-piece view: the piece's own, through the same
-    # affine map and scaling as _derivs (the same roundings)
+    # the planner's float forms: the piece's own, through the same affine map and
+    # scaling as _derivs (the same roundings; test_paths checks them bit for bit)
     def _piece_at(self, x: float) -> float:
         r = self._v1 - self._v0
         return min(max(self._v0 + r * min(max(x, 0.0), 1.0), 0.0), 1.0)
