@@ -142,15 +142,16 @@ class BSpline(Path):
                 self._coef.append(np.zeros_like(c))
             else:
                 self._coef.append(c[:, :-1] * np.arange(q, 0, -1)[None, :, None])
-        # orders 0..3 in one table, the lower powers' rows padded with leading zeros
-        # (a Horner step 0 x + c is c exactly): one gather per call for all orders
-        P = self._coef[0].shape[1]
-        self._coef_all = np.zeros((starts.size, 4, P, hom.shape[1]))
-        for k, c in enumerate(self._coef):
-            self._coef_all[:, k, P - c.shape[1]:] = c
-        # and per axis with the weight (a NURBS's one-axis evaluations)
-        self._coef_axis = ([np.ascontiguousarray(self._coef_all[..., [k, -1]])
-                            for k in range(self.dim)] if self.weights is not None else [])
+        if self.weights is not None:  # (the tables of _rational)
+            # orders 0..3 in one table, the lower powers' rows padded with leading zeros
+            # (a Horner step 0 x + c is c exactly): one gather per call for all orders
+            P = self._coef[0].shape[1]
+            self._coef_all = np.zeros((starts.size, 4, P, hom.shape[1]))
+            for k, c in enumerate(self._coef):
+                self._coef_all[:, k, P - c.shape[1]:] = c
+            # and per axis with the weight (a NURBS's one-axis evaluations)
+            self._coef_axis = [np.ascontiguousarray(self._coef_all[..., [k, -1]])
+                               for k in range(self.dim)]
         # the same tables as floats, [order][interval][axis] -> powers from the highest
         # (the planner's single-point evaluations, without numpy's per-call cost)
         self._starts_list = self._starts.tolist()
@@ -175,10 +176,8 @@ class BSpline(Path):
         i = np.searchsorted(self._starts, ur, side="left" if side == "left" else "right") - 1
         return np.maximum(i, 0, out=i)
 
-    def _homogeneous(self, u: np.ndarray, order: int, side: str,
-                     i: np.ndarray | None = None) -> np.ndarray:
-        if i is None:
-            i = self._interval(u, side)
+    def _homogeneous(self, u: np.ndarray, order: int, side: str) -> np.ndarray:
+        i = self._interval(u, side)
         c = self._coef[order]  # (m, q + 1, D); gather one power at a time (memory n x D)
         x = (u - self._starts[i])[:, None]
         out = c[i, 0].astype(np.result_type(u, float))

@@ -217,7 +217,8 @@ class Composite(Path):
 
     # ------------------------------------------------------------------ evaluation
     def _build_batches(self) -> None:
-        """The pieces' batch tables (:class:`~feedplan.paths._batch.PieceBatch`)."""
+        """The pieces' batch tables (:class:`~feedplan.paths._batch.PieceBatch`) and the
+        piece lookup table."""
         self._batch = PieceBatch(self.pieces, self.dim)
         # pieces whose arc length is not L_i v (everything but lines and arcs)
         self._variable_speed = self._batch.variable_speed
