@@ -18,16 +18,18 @@ import numpy as np
 from .paths.base import Path
 
 
-def axis_kinematics(path: Path, u, s, w, z, side: str = "right"):
+def axis_kinematics(path: Path, u, s, w, z, side: str = "right",
+                    derivs: np.ndarray | None = None):
     """Axis position, velocity, acceleration, jerk, each shape (n, dim), and feed (n,).
 
-    Units: mm, mm/s, mm/s^2, mm/s^3; feed in mm/s.
+    Units: mm, mm/s, mm/s^2, mm/s^3; feed in mm/s. ``derivs``: ``path.derivatives(u,
+    side)`` when the caller has it, shape (4, n, dim).
     """
     u = np.atleast_1d(np.asarray(u, dtype=float))
     s = np.atleast_1d(np.asarray(s, dtype=float))[:, None]
     w = np.atleast_1d(np.asarray(w, dtype=float))[:, None]
     z = np.atleast_1d(np.asarray(z, dtype=float))[:, None]
-    d = path.derivatives(u, side)
+    d = path.derivatives(u, side) if derivs is None else derivs
     x0, x1, x2, x3 = d[0], d[1], d[2], d[3]
     vel = x1 * s
     acc = x2 * s**2 + x1 * w

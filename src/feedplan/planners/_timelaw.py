@@ -37,7 +37,9 @@ chord error's feed cap at the curvature, the piece's feed cap), acceleration and
 bounds are measured; a uniform time scaling by lam = max(r_v, sqrt(r_a), cbrt(r_j))
 (station data a / lam^2, b / lam^2, the same u law) makes them hold with the binding
 one met, since every speed scales as 1 / lam, acceleration as 1 / lam^2 and jerk as
-1 / lam^3. The scaled chain is checked again.
+1 / lam^3. Each sample of the scaled chain asks for exactly 1 / lam of what it asked
+before, so the dense check is not repeated (the planners' final guard checks the
+segments once more, on its own samples).
 """
 
 from __future__ import annotations
@@ -500,13 +502,14 @@ def _ratios(path: Path, limits: Limits, u, s, w, z, left: np.ndarray | None = No
     Samples flagged ``left`` take the path's derivatives from the left of a breakpoint
     (the right end of a piece: at a knot, the piece's own side)."""
     dim = path.dim
+    u = np.atleast_1d(np.asarray(u, dtype=float))
+    d = path.derivatives(u, "right")
+    if left is not None and left.any():
+        d = np.array(d)  # (a copy: a path may hand out its own table)
+        d[:, left] = path.derivatives(u[left], "left")
     with np.errstate(invalid="ignore", over="ignore"):
-        _, _, acc, jerk, feed = axis_kinematics(path, u, s, w, z)
-        if left is not None and left.any():
-            _, _, acc_l, jerk_l, feed_l = axis_kinematics(path, u[left], s[left], w[left],
-                                                          z[left], side="left")
-            acc[left], jerk[left], feed[left] = acc_l, jerk_l, feed_l
-    need = _speed_need(path, limits, u, s, feed, left)
+        _, _, acc, jerk, feed = axis_kinematics(path, u, s, w, z, derivs=d)
+    need = _speed_need(path, limits, u, s, feed, left, d)
     A = limits.acceleration(dim)
     if A is not None:
         need = np.maximum(need, np.sqrt(np.max(np.abs(acc) / A[None, :], axis=1)))
@@ -516,12 +519,13 @@ def _ratios(path: Path, limits: Limits, u, s, w, z, left: np.ndarray | None = No
     return need
 
 
-def _speed_need(path: Path, limits: Limits, u, s, feed, left: np.ndarray | None = None
-                ) -> np.ndarray:
+def _speed_need(path: Path, limits: Limits, u, s, feed, left: np.ndarray | None = None,
+                derivs: np.ndarray | None = None) -> np.ndarray:
     """Per sample, the scaling the speed caps ask for: feed / vmax, or with per-axis
     velocity, chord error or per-piece feed caps u-dot / sqrt(cap on u-dot^2)
     (:func:`~feedplan.speed_caps.path_sd2_cap`; the path's left derivatives where
-    ``left``). Each is a speed, so it scales as 1 / lam."""
+    ``left``; ``derivs`` the path's derivatives at u, each sample from its side, when
+    the caller has them). Each is a speed, so it scales as 1 / lam."""
     u = np.atleast_1d(np.asarray(u, dtype=float))
     if not caps_speed(path, limits):
         if limits.vmax is None:
@@ -531,7 +535,8 @@ def _speed_need(path: Path, limits: Limits, u, s, feed, left: np.ndarray | None 
     flags = np.zeros(u.shape, dtype=bool) if left is None else np.asarray(left, dtype=bool)
     for side, m in (("right", ~flags), ("left", flags)):
         if m.any():
-            cap[m] = path_sd2_cap(path, limits, u[m], side=side)
+            cap[m] = path_sd2_cap(path, limits, u[m], None if derivs is None
+                                  else derivs[:, m], side=side)
     with np.errstate(divide="ignore", invalid="ignore"):
         return np.where(np.isfinite(cap), np.abs(np.atleast_1d(s)) / np.sqrt(cap), 0.0)
 
@@ -800,21 +805,60 @@ def peak_need(path: Path, limits: Limits, data: StationData, ends: tuple[End, En
     quintics, and on the intervals within REFINE_BAND of the peak; both sides of joints,
     and of the path's breakpoints when ``segs`` is given); and that need per piece (see
     :func:`_sample`)."""
+    per, _ = _piece_needs(path, limits, data, ends)
+    peak = float(per.max())
+    if segs is not None:
+        peak = max(peak, _breakpoint_needs(path, limits, segs))
+    return peak, per
+
+
+def _piece_needs(path: Path, limits: Limits, data: StationData, ends: tuple[End, End]
+                 ) -> tuple[np.ndarray, np.ndarray]:
+    """The need of each piece of the chain (see :func:`_sample`) on CHECK_POINTS
+    samples, and on REFINE_POINTS where that is within REFINE_BAND of the peak and on
+    both end quintics; and which pieces were sampled finely."""
     u, s, w, z, idx, left = _sample(path, data, ends, CHECK_POINTS)
     per = np.zeros(int(idx.max()) + 1)
     need = _ratios(path, limits, u, s, w, z, left)
     np.maximum.at(per, idx, np.nan_to_num(need, nan=np.inf))
     near = np.flatnonzero(per >= float(per.max()) * (1 - REFINE_BAND))
     near = np.union1d(near, [0, per.size - 1])
-    if near.size:
-        u, s, w, z, idx, left = _sample(path, data, ends, REFINE_POINTS, only=near,
+    _refine(path, limits, data, ends, per, near)
+    fine = np.zeros(per.size, dtype=bool)
+    fine[near] = True
+    return per, fine
+
+
+def _refine(path: Path, limits: Limits, data: StationData, ends: tuple[End, End],
+            per: np.ndarray, pieces: np.ndarray) -> None:
+    """Raise ``per`` (in place) to the need of ``pieces`` on REFINE_POINTS samples (the
+    end quintics on :func:`_end_samples`)."""
+    if pieces.size:
+        u, s, w, z, idx, left = _sample(path, data, ends, REFINE_POINTS, only=pieces,
                                         fine_ends=True)
         need = _ratios(path, limits, u, s, w, z, left)
         np.maximum.at(per, idx, np.nan_to_num(need, nan=np.inf))
-    peak = float(per.max())
-    if segs is not None:
-        peak = max(peak, _breakpoint_needs(path, limits, segs))
-    return peak, per
+
+
+def _inner_need(path: Path, limits: Limits, data: StationData, ends: tuple[End, End],
+                per: np.ndarray, fine: np.ndarray) -> float:
+    """The peak need of the station intervals between the chosen end quintics, each
+    interval within REFINE_BAND of it sampled finely (``per`` and ``fine``, from
+    :func:`_piece_needs` with other ends, are raised in place: an interval's need does
+    not depend on the ends, its index does not either, since pieces 1 .. n-2 of
+    :func:`_sample` under ends over one interval each are the intervals 1 .. n-2)."""
+    n = data.u.size - 1
+    lo, hi = ends[0].k, n - ends[1].k  # the intervals left: lo .. hi-1
+    unit = (End(1, 3.0), End(1, 3.0))
+    while hi > lo:
+        inner = float(per[lo:hi].max())
+        band = lo + np.flatnonzero(per[lo:hi] >= inner * (1 - REFINE_BAND))
+        todo = band[~fine[band]]
+        if not todo.size:
+            return inner
+        _refine(path, limits, data, unit, per, todo)
+        fine[todo] = True
+    return 0.0
 
 
 def certify(path: Path, limits: Limits, profile: Any, control: str = "LP"
@@ -829,7 +873,9 @@ def certify(path: Path, limits: Limits, profile: Any, control: str = "LP"
     time times lam), so that the binding limit is met and none is exceeded: lam > 1
     where a limit is exceeded, lam < 1 where the profile has room everywhere (the
     optimizer's own profile is tight at its stations, lam >= 1 in practice). The
-    scaled chain is checked again.
+    intervals between the chosen end quintics are sampled finely wherever they are
+    within REFINE_BAND of their peak (:func:`_inner_need`), so the scaling law alone
+    certifies the scaled chain.
 
     Returns
     -------
@@ -847,17 +893,16 @@ def certify(path: Path, limits: Limits, profile: Any, control: str = "LP"
     Raises
     ------
     InfeasibleError
-        The station data stall inside (u-dot^2 <= 0) or the check fails after scaling.
+        The station data stall inside (u-dot^2 <= 0), or the time law is not finite.
     """
     data = StationData.from_profile(profile)
     lam = 1.0
     # every interval's need once (the end quintics over one interval each meanwhile)
-    _, per = peak_need(path, limits, data, (End(1, 3.0), End(1, 3.0)))
-    n = data.u.size - 1
+    per, fine_pieces = _piece_needs(path, limits, data, (End(1, 3.0), End(1, 3.0)))
     k_max: list[int | None] = [None, None]
     for _ in range(END_RETRIES + 1):
         ends = choose_ends(path, limits, data, per, (k_max[0], k_max[1]))
-        inner = float(per[ends[0].k:n - ends[1].k].max(initial=0.0))
+        inner = _inner_need(path, limits, data, ends, per, fine_pieces)
         fine, coarse = ([float(_end_needs(path, limits, data, bool(side), e.k, e.m,
                                           np.linspace(0.0, 1.0, q(e)))[0][0])
                          for side, e in enumerate(ends)]
@@ -879,14 +924,13 @@ def certify(path: Path, limits: Limits, profile: Any, control: str = "LP"
                               step="time law", u=float(data.u[0]))
     first_need = need * lam
     if abs(need - 1.0) > CERT_MARGIN:  # (a profile with room everywhere is sped up)
+        # The same u law, every time times lam: each sample's need divides by lam
+        # exactly (speeds 1 / lam, accelerations 1 / lam^2, jerks 1 / lam^3), so the
+        # dense check above holds for the scaled chain with CERT_MARGIN to spare for
+        # round-off; the final guard checks the segments once more.
         step = need * (1.0 + CERT_MARGIN)
         lam *= step
         data = data.scaled(step)
         segs = build_segments(path, data, ends, control)
-        after, _ = peak_need(path, limits, data, ends, segs)
-        if not after <= 1.0:
-            raise InfeasibleError(f"the scaled time law still asks for {after:.9g} x its "
-                                  f"time (scaling {lam:.9g})", step="certification",
-                                  u=float(data.u[0]))
     return segs, {"lambda": lam, "need": first_need, "ends": ends, "time": segs[-1].t_end,
                   "time_unscaled": segs[-1].t_end / lam, "interval_need": per}
