@@ -7,6 +7,7 @@ import re
 import mpmath
 import numpy as np
 import pytest
+import scipy.integrate
 import scipy.interpolate
 import scipy.optimize
 import sympy as sp
@@ -296,14 +297,15 @@ def test_parabola_arc_length_closed_form(make):
 def test_arc_length_across_breakpoints():
     pts, knots = _random_spline(RNG, n=8, dim=2, degree=3)
     path = BSpline(pts, 3, knots)
-    # reference: high-order Gauss-Legendre on each knot span of the exact derivative
-    x, wts = np.polynomial.legendre.leggauss(60)
+    # reference: scipy's adaptive quadrature on each knot span of scipy's own derivative
+    # (a fixed 60-point Gauss-Legendre rule is not enough where |r'| nearly vanishes:
+    # some random splines then differ from the adaptive value by up to 3e-5 relative)
     ref = scipy.interpolate.BSpline(knots, pts, 3).derivative()
     total = 0.0
     edges = np.unique(knots)
     for a, b in zip(edges[:-1], edges[1:], strict=True):
-        t = 0.5 * (a + b) + 0.5 * (b - a) * x
-        total += 0.5 * (b - a) * np.sum(wts * np.linalg.norm(ref(t), axis=1))
+        total += scipy.integrate.quad(lambda t: float(np.linalg.norm(ref(t))), a, b,
+                                      limit=500, epsabs=1e-13, epsrel=1e-13)[0]
     assert abs(path.length - total) <= 1e-10 * total
 
 

@@ -118,3 +118,32 @@ def test_planner_polynomial_roots_are_numpys():
             ref = np.real(r[np.abs(np.imag(r)) <= 1e-9 * np.maximum(1.0, np.abs(r))])
         got = _poly_roots(c)
         assert got.shape == ref.shape and np.array_equal(got, ref), c
+
+
+def test_newton_two_cycle_of_a_blurred_function_ends_by_bisection():
+    # f(x) = (x - r) + c sign(x - r) + 10 (x - r)^3: Newton approaches r from below,
+    # and within reach of the blur c it lands 2c beyond the root on the other side, so
+    # iterates alternate between r - c and r + c, which become the bracket's ends
+    # (2c = 6e-15 > xtol: the step test never ends it). This is
+    # how round-off blurs x_k(u) near a short blend piece of a G-code chain. The solver
+    # must bisect such a step and stop in a few iterations (with the plain safeguard it
+    # runs to maxiter).
+    r, c = 0.3, 3e-15
+    calls = {"array": 0, "scalar": 0}
+
+    def f(x):
+        calls["array"] += 1
+        return (x - r) + c * np.sign(x - r) + 10 * (x - r) ** 3
+
+    x = solve_monotone(f, lambda x: 1 + 30 * (x - r) ** 2, np.array([0.0, 0.0]),
+                       np.zeros(2), np.ones(2), maxiter=100)
+    np.testing.assert_allclose(x, r, atol=2 * c)
+    assert calls["array"] <= 20
+
+    def g(x):
+        calls["scalar"] += 1
+        return (x - r) + c * float(np.sign(x - r)) + 10 * (x - r) ** 3
+
+    y = solve_scalar(g, lambda x: 1 + 30 * (x - r) ** 2, 0.0, 0.0, 1.0, maxiter=100)
+    assert abs(y - r) <= 2 * c
+    assert calls["scalar"] <= 20

@@ -66,11 +66,15 @@ def solve_monotone(
             loi = np.where(below, xi, loi)
             hii = np.where(below, hii, xi)
             xn = xi - fx / df(xi)
-            # a step that leaves the bracket (or is not finite: NaN compares false) bisects
-            xn = np.where((xn >= loi) & (xn <= hii), xn, 0.5 * (loi + hii))
+            tol = xtol if unit else xtol * np.maximum(1.0, np.abs(xi))
+            # a step that leaves the bracket (or is not finite: NaN compares false)
+            # bisects, and so does a step farther than tol onto the bracket's other end:
+            # where round-off blurs f, Newton can jump to and fro between two iterates a
+            # few ulps apart that are then the bracket's ends
+            stuck = ((xn == loi) | (xn == hii)) & (np.abs(xn - xi) > tol)
+            xn = np.where((xn >= loi) & (xn <= hii) & ~stuck, xn, 0.5 * (loi + hii))
             if zero.any():
                 xn = np.where(zero, xi, xn)
-            tol = xtol if unit else xtol * np.maximum(1.0, np.abs(xi))
             # (an element with fx = 0 has xn = xi: done by the first test)
             done = (np.abs(xn - xi) <= tol) | (hii - loi <= tol)
             if done.any():
@@ -125,9 +129,9 @@ def solve_scalar(g: Callable[[float], float], dg: Callable[[float], float], targ
             hi = x
         d = dg(x)
         xn = x - fx / d if d != 0 else np.nan
-        if not (lo <= xn <= hi):
-            xn = 0.5 * (lo + hi)
         scale = max(1.0, abs(x))
+        if not (lo <= xn <= hi) or ((xn == lo or xn == hi) and abs(xn - x) > xtol * scale):
+            xn = 0.5 * (lo + hi)  # (as solve_monotone: out of the bracket, or stuck)
         if abs(xn - x) <= xtol * scale or hi - lo <= xtol * scale:
             return xn
         x = xn

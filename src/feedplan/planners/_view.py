@@ -107,8 +107,20 @@ class SpanView(Path):
         v = vr + 1j * np.imag(v) if np.iscomplexobj(v) else vr
         f = self.scale / w
         scale = {k: f**k for k in set(orders) | {1}}
+        i = self._one_piece(idx)
+        if i is not None and not np.iscomplexobj(v):  # every point on one piece: its own
+            p = self.pieces[i]  # forms (the batch's piece_first values, bit for bit)
+            d = (p._derivatives(v, side) if orders == (0, 1, 2, 3)
+                 else [p._evaluate(v, k, side) for k in orders])
+            return np.stack([d[j] * scale[k][:, None] for j, k in enumerate(orders)])
         return self._batch.evaluate(idx, v, side, orders, scale, np.result_type(x, float),
                                     piece_first=True)
+
+    @staticmethod
+    def _one_piece(idx: np.ndarray) -> int | None:
+        """The piece index when every entry of ``idx`` is the same one, else None."""
+        i = int(idx[0])
+        return i if idx[-1] == i and (idx.size < 3 or bool((idx == i).all())) else None
 
     def _evaluate(self, u: np.ndarray, order: int, side: str) -> np.ndarray:
         return self._derivs(u, side, (order,))[0]
@@ -146,8 +158,18 @@ class SpanView(Path):
         return [[q * r**k for q in row] for k, row in enumerate(d)]
 
     def _evaluate_axes(self, u: np.ndarray, order: int, side: str, k: int) -> np.ndarray:
-        if len(self.pieces) != 1 or np.iscomplexobj(u):
+        if np.iscomplexobj(u):
             return super()._evaluate_axes(u, order, side, k)
+        if len(self.pieces) != 1:
+            g = self._global(u)
+            idx = self._index(g, side)
+            i = self._one_piece(idx) if u.size > 1 else None
+            if i is None:
+                return super()._evaluate_axes(u, order, side, k)
+            # every point on one piece: its own one-axis form, as _derivs rounds
+            w = self._width.take(idx)
+            v = _clip01((g - self._edges.take(idx)) / w)
+            return self.pieces[i]._evaluate_axes(v, order, side, k) * (self.scale / w)**order
         r = self._v1 - self._v0
         v = _clip01(self._v0 + r * _clip01(u))
         return self.pieces[0]._evaluate_axes(v, order, side, k) * r**order
