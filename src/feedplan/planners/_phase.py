@@ -101,9 +101,11 @@ class SpanModel:
         for i in np.nonzero(zero & ~inside)[0]:
             roots.append(grid[i])
         a = np.abs(d1k)
-        inner = a[1:-1]  # touching zeros: local minima of |x_k'| near 0
+        inner = a[1:-1]  # touching zeros: local minima of |x_k'| near 0, not on a plateau
+        # (a line piece whose small slope along axis k is constant has every point a
+        # minimum, and no zero: 1,700 minimizations on one span of a G64 chain)
         touch = ((inner <= a[:-2]) & (inner <= a[2:]) & (inner < 1e-3 * self.sigma_max)
-                 & ~inside[1:-1])
+                 & ((inner < a[:-2]) | (inner < a[2:])) & ~inside[1:-1])
         for i in (np.nonzero(touch)[0] + 1).tolist():
             res = optimize.minimize_scalar(lambda u: abs(f(u)), bounds=(grid[i - 1], grid[i + 1]),
                                            method="bounded", options={"xatol": 1e-14})
