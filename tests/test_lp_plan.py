@@ -17,10 +17,11 @@ import pytest
 from scipy.integrate import solve_ivp
 
 import feedplan as fp
-from feedplan.errors import BudgetExceededError, InvalidInputError
+from feedplan.errors import BudgetExceededError, InfeasibleError, InvalidInputError
 from feedplan.plan import Plan
 from feedplan.planners import _guard
 from feedplan.planners import _timelaw as tl
+from feedplan.planners import auto as auto_module
 from feedplan.planners import lp as lp_module
 from feedplan.planners.cj import plan_span as cj_plan_span
 
@@ -265,6 +266,8 @@ def test_lp_method_and_its_options(standin_core):
     ("auto", {"cj_budget": 0.5}, "cj_budget must be a positive whole number.*got 0.5"),
     ("auto", {"cj_budget": "1"}, "cj_budget .*got '1'"),
     ("auto", {"stations": 3.5}, "stations .*got 3.5"),
+    ("auto", {"cj_max_pieces": 0}, "cj_max_pieces must be a positive whole number.*got 0"),
+    ("auto", {"cj_max_pieces": 2.0}, "cj_max_pieces .*got 2.0"),
     ("auto", {"budget": 1.0}, r"unknown option\(s\) \['budget'\]"),
     ("cj", {"budget": -1}, "budget must be a positive whole number of construction steps "
                          "or None; got -1"),
@@ -329,6 +332,43 @@ def test_auto_on_a_program_remaps_the_optimizer_plan(standin_core):
     assert p.total_time == pytest.approx(q.total_time, rel=1e-12)
     t = np.linspace(0.0, p.total_time, 301)
     np.testing.assert_allclose(p.u_at(t), q.u_at(t), rtol=0, atol=1e-12)
+
+
+def _blended_corner():
+    """One G64 span: a line, the C2 blend of the corner, a line (three pieces)."""
+    prog = fp.read_gcode("G21 G90 G64 P0.2\nG0 X0 Y0\nG1 X10 F600\nG1 Y10\nM2\n")
+    assert prog.n_pieces == 3 and not prog.stops
+    return prog, fp.Limits(vmax=50, amax=500, jmax=1e4)
+
+
+def test_default_method_leaves_a_chain_of_pieces_to_the_optimizer(standin_core):
+    """On a span of several pieces FP_CJ is not tried first (cj_max_pieces, default 1);
+    with cj_max_pieces=None it is, and gives up within its budget of one step."""
+    prog, lim = _blended_corner()
+    plan = fp.plan(prog, lim)
+    d = plan.diagnostics["spans"][0]
+    assert d["construction"] == "lp" and d["time_cj"] is None
+    assert d["cj_error"] == "pieces: not tried, a chain of 3 pieces (cj_max_pieces=1)"
+    assert fp.verify(plan).ok
+    tried = fp.plan(prog, lim, cj_max_pieces=None, cj_budget=1)
+    e = tried.diagnostics["spans"][0]
+    assert e["construction"] == "lp" and e["cj_error"].startswith("budget:")
+    assert tried.total_time == plan.total_time  # the same optimizer plan either way
+
+
+def test_default_method_tries_fp_cj_on_a_chain_where_the_optimizer_fails(monkeypatch):
+    prog, lim = _blended_corner()
+
+    def fails(*args, **kwargs):
+        raise InfeasibleError("stand-in: HiGHS status 8", step="lp", u=0.0)
+
+    monkeypatch.setattr(auto_module.lp, "plan_span", fails)
+    with pytest.raises(InfeasibleError) as exc:
+        fp.plan(prog, lim, cj_budget=1)
+    msg = str(exc.value)
+    assert "pieces: not tried, a chain of 3 pieces" in msg
+    assert "tried as the optimizer failed: budget:" in msg
+    assert "LP: lp: stand-in: HiGHS status 8" in msg
 
 
 @pytest.mark.parametrize("case", ["bspline", "half-circle", "helix"])

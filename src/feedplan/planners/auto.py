@@ -10,6 +10,14 @@ FP_CJ gave up (``cj_error``).
 On a straight span FP_CJ writes the classical seven-phase S-curve in closed form, the
 time-optimal profile; the optimizer is not run there (``time_lp`` None).
 
+FP_CJ is the paper's construction on one parametric curve. On a span that is a chain
+of several pieces of a composite (a G64 chain of lines, arcs and blends, where the axis
+jerk jumps at every joint) it is not tried by default (``cj_max_pieces``): measured on
+such spans of the CAM programs in ``../shared/gcode/cam`` (3 to 53 pieces), it resolved
+none of twelve even without a step budget (1,100-4,300 steps each), and under its
+budget each cost 1-3 s before the optimizer planned it. Should the optimizer fail on
+such a span, FP_CJ is tried after all.
+
 Speed caps besides vmax (per-axis velocity, chord error, per-piece feed caps): FP_CJ
 takes them only where they are one constant feed bound (a straight span, or equal
 feed caps along it; :mod:`._constant_feed`). Elsewhere the span goes to the optimizer
@@ -44,8 +52,12 @@ from .driver import _guard
 #: by benchmarks/cj_steps.py).
 DEFAULT_CJ_BUDGET = 320
 
+#: the most pieces of a composite a span may have for FP_CJ to be tried on it first
+#: (see the module's docstring); None: every span
+DEFAULT_CJ_MAX_PIECES = 1
+
 #: options of this method besides the optimizer's (:data:`.lp.OPTIONS`)
-OPTIONS = ("cj_budget", "search")
+OPTIONS = ("cj_budget", "cj_max_pieces", "search")
 
 
 def plan_span(path: Path, limits: Limits, u_a: float, u_b: float,
@@ -60,6 +72,10 @@ def plan_span(path: Path, limits: Limits, u_a: float, u_b: float,
     cj_budget : int or None, optional
         FP_CJ's budget for the span in construction steps (default
         ``DEFAULT_CJ_BUDGET``; None: no budget, FP_CJ runs to its end).
+    cj_max_pieces : int or None, optional
+        FP_CJ is tried first only on spans of at most this many pieces of a composite
+        (default ``DEFAULT_CJ_MAX_PIECES``; None: on every span); on longer chains only
+        where the optimizer fails.
     search : {"full", "quick"}, optional
         FP_CJ's search depth (see :func:`.cj.plan_span`).
     stations, tol, max_iter : optional
@@ -92,6 +108,12 @@ def plan_span(path: Path, limits: Limits, u_a: float, u_b: float,
                                or budget <= 0):
         raise InvalidInputError(f"auto option cj_budget must be a positive whole number of "
                                 f"FP_CJ construction steps or None; got {budget!r}")
+    max_pieces = options.get("cj_max_pieces", DEFAULT_CJ_MAX_PIECES)
+    if max_pieces is not None and (isinstance(max_pieces, bool)
+                                   or not isinstance(max_pieces, int | np.integer)
+                                   or max_pieces <= 0):
+        raise InvalidInputError(f"auto option cj_max_pieces must be a positive whole number "
+                                f"of pieces or None; got {max_pieces!r}")
     if limits.jmax is None:
         raise InvalidInputError("auto (FP_CJ and the grid optimizer, jerk-confined) needs "
                                 "jmax (per-axis jerk bound); got jmax=None (method='ca' "
@@ -103,12 +125,18 @@ def plan_span(path: Path, limits: Limits, u_a: float, u_b: float,
                                "auto")
 
     cj_res, cj_error, cj_refused = None, None, False
+    pieces = _pieces(path, u_a, u_b)
+    chain = max_pieces is not None and pieces > max_pieces
     try:
         cj_limits = constant_feed_limits(path, limits, u_a, u_b)
     except InvalidInputError as exc:  # a speed cap FP_CJ does not take on this span
         cj_error, cj_refused = f"speed caps: {exc}", True
     else:
-        cj_res, cj_error = _run_cj(path, limits, cj_limits, u_a, u_b, cj_opts)
+        if chain:
+            cj_error = (f"pieces: not tried, a chain of {pieces} pieces (cj_max_pieces="
+                        f"{max_pieces})")
+        else:
+            cj_res, cj_error = _run_cj(path, limits, cj_limits, u_a, u_b, cj_opts)
     lp_res, lp_error = None, None
     straight = cj_res is not None and _straight(path, u_a, u_b)
     if not straight:
@@ -117,6 +145,10 @@ def plan_span(path: Path, limits: Limits, u_a: float, u_b: float,
             _guard(path, limits, lp_res[0], "lp", u_a, u_b)
         except InfeasibleError as exc:
             lp_res, lp_error = None, _reason(exc)
+    if lp_res is None and chain and not cj_refused:  # the optimizer failed: FP_CJ after all
+        cj_res, why = _run_cj(path, limits, cj_limits, u_a, u_b, cj_opts)
+        cj_error += f"; tried as the optimizer failed: {why}" if why else (
+            "; planned as the optimizer failed")
     if lp_res is None and cj_refused and not limits.has_speed_caps:
         # only the feed caps vary: FP_CJ under the slowest of them is a valid plan
         slow = constant_feed_limits(path, limits, u_a, u_b, slowest_feed=True)
@@ -157,6 +189,16 @@ def _run_cj(path: Path, limits: Limits, cj_limits: Limits, u_a: float, u_b: floa
 def _reason(exc: InfeasibleError) -> str:
     """'step: message' of an InfeasibleError (step 'budget' where FP_CJ ran out of time)."""
     return f"{exc.step}: {exc}" if exc.step else str(exc)
+
+
+def _pieces(path: Path, u_a: float, u_b: float) -> int:
+    """How many pieces of a composite the span [u_a, u_b] covers (1 for other paths; a
+    span view holds its span's pieces)."""
+    if isinstance(path, SpanView):
+        return len(path.pieces)
+    if isinstance(path, Composite):
+        return int(path.piece_index(u_b, "left")) - int(path.piece_index(u_a, "right")) + 1
+    return 1
 
 
 def _straight(path: Path, u_a: float, u_b: float) -> bool:
