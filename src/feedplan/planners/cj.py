@@ -1768,7 +1768,7 @@ def _line_span(path: Path, limits: Limits, u_a: float, u_b: float, r1: np.ndarra
         # the phase durations are exact; the arc's own end must agree with them, except
         # on the last phase: it ends at rest on the span end, a multiple root of the
         # axis cubic that a polynomial root finder splits (found to ~1e-4 only; the
-        # final check below verifies the end state instead)
+        # final guard verifies the end state instead)
         if i < len(phases) - 1 and dur > tau_max * (1 + 1e-9):
             raise InfeasibleError(
                 f"FP_CJ: the S-curve phase {c} of a straight span ends at {why} after "
@@ -1776,7 +1776,10 @@ def _line_span(path: Path, limits: Limits, u_a: float, u_b: float, r1: np.ndarra
         piece = cut(arc, 0.0, dur)
         segs.append(piece)
         st, t = piece.end, piece.t_end
-    _final_check(model, segs)
+    # (the phases are exact closed forms: the final guard that every caller runs on a
+    # span plan, auto's and the driver's, checks this plan's continuity, rest at both
+    # ends and limits; FP_CJ's own check of it too cost as much again on a program of
+    # many lines)
     half = int(np.ceil(len(segs) / 2))
     return segs, {"forward": segs[:half], "backward": segs[half:]}
 

@@ -170,7 +170,8 @@ class _Task:
 def _guard(path: Path, limits: Limits, segs: list, method: str, u_a: float, u_b: float,
            to_u: Callable[[float], float] | None = None) -> None:
     """The last line of defence, for every method: a span plan must start and end at
-    rest, cover [u_a, u_b] with u increasing and time advancing, and respect the feed,
+    rest, cover [u_a, u_b] with u increasing and time advancing (for a jerk-confined
+    method with u-ddot continuous and zero at rest), and respect the feed,
     per-axis velocity, chord error (its feed cap at the path's curvature), per-piece
     feed cap and acceleration bounds (and for a jerk-confined method the jerk bound) on
     a dense sample of its closed forms. Anything else raises InfeasibleError; a
@@ -203,6 +204,16 @@ def _guard(path: Path, limits: Limits, segs: list, method: str, u_a: float, u_b:
         if abs(b.start.s - a.end.s) > 1e-6 * s_ref or abs(b.u_start - a.u_end) > 1e-9:
             refuse(f"u-dot jumps from {a.end.s:.6g} to {b.start.s:.6g} at u = "
                    f"{U(b.u_start):.6g}", b.u_start)
+    if jerk_confined(method):  # a jump of u-ddot is an unbounded jerk between samples
+        w_ref = max(max(abs(g.start.w), abs(g.end.w)) for g in segs) + 1e-300
+        for a, b in zip(segs[:-1], segs[1:], strict=True):
+            if abs(b.start.w - a.end.w) > 1e-5 * w_ref:
+                refuse(f"u-ddot jumps from {a.end.w:.6g} to {b.start.w:.6g} at u = "
+                       f"{U(b.u_start):.6g}", b.u_start)
+        # (at rest the end is a multiple root of a jerk arc's cubic: found to ~1e-4)
+        if abs(segs[0].start.w) > 1e-4 * w_ref or abs(segs[-1].end.w) > 1e-4 * w_ref:
+            refuse(f"u-ddot is not zero at rest ({segs[0].start.w:.3g} and "
+                   f"{segs[-1].end.w:.3g})", u_a)
     for g in segs:  # the stored boundary states must be those of the closed form
         eps = 1e-9 * g.duration
         with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
