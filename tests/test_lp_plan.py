@@ -422,3 +422,33 @@ def test_certificate_on_seeded_random_profiles(seed):
     r = Plan(segs, "lp", lim, path).peak_ratios(256)
     peak = max(r["feed"], *r["acceleration"].values(), *r["jerk"].values())
     assert 1 - 1e-3 < peak <= 1 + 1e-9, (info, r)
+
+
+def _zigzag_programs(count: int) -> list:
+    """G64 chains like a CAM pocket's: 20 lines of 3 mm at random turns, every corner
+    blended within 0.05 mm (blends of about 0.1 mm between the lines), F1200."""
+    rng = np.random.default_rng(3)
+    out = []
+    for _ in range(count):
+        lines = ["G21 G90 G64 P0.05", "G0 X0 Y0 Z0", "G1 Z-1 F1200"]
+        x = y = ang = 0.0
+        for i in range(20):
+            ang += rng.uniform(0.6, 2.0) * rng.choice([-1, 1])
+            x, y = x + 3 * np.cos(ang), y + 3 * np.sin(ang)
+            lines.append(f"G1 X{x:.3f} Y{y:.3f} Z{-1 - 0.01 * i:.3f}")
+        out.append(fp.read_gcode("\n".join(lines + ["M2"]) + "\n"))
+    return out
+
+
+@pytest.mark.parametrize("which", [0, 3])
+def test_optimizer_plans_a_chain_of_short_blends(which):
+    """With the station density alone a blend of 0.1 mm between long lines got one
+    station or none: the first of these chains stalled between stations, the fourth
+    found no profile with u-dot > 0 at every station (each piece now has at least
+    PIECE_INTERVALS intervals). The plan keeps every limit (verify, independent)."""
+    prog = _zigzag_programs(4)[which]
+    lim = fp.Limits(100.0, 1000.0, 2e4)
+    plan = fp.plan(prog, lim, method="lp")
+    long = [d for d in plan.diagnostics["spans"] if d["stations"] > 300]
+    assert len(long) == 1  # the chain is one span
+    assert fp.verify(plan).ok

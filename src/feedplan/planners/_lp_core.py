@@ -94,6 +94,11 @@ DEFAULT_MAX_ITER = 60
 _DENSITY_SAMPLES = 2049
 #: a station closer to a knot than this fraction of the local spacing is dropped
 _KNOT_MERGE = 0.3
+#: fewest station intervals between two knots (a piece of a chain): a G64 blend of a
+#: tenth of a millimetre between long lines turns little and is short, so the density
+#: gives it one station or none, while its jerk rows need several (with fewer, the first
+#: LP of a 39-piece Cereal span found no profile with u-dot > 0 at every station)
+PIECE_INTERVALS = 8
 #: points along a rest interval where its law is checked (caps on a_1)
 _REST_SAMPLES = 33
 #: points of each round of the line search's grid
@@ -289,9 +294,21 @@ def _place(path: Any, ua: float, ub: float, count: int, rest: tuple[float, float
                 if 0 < c < u.size - 1 and abs(u[c] - kk) < _KNOT_MERGE * loc:
                     keep[c] = False
         u = np.unique(np.concatenate([u[keep], knots]))
+        u = _fill_pieces(u, np.concatenate([[ua], knots, [ub]]))
     if u.size < MIN_STATIONS:
         u = np.linspace(ua, ub, MIN_STATIONS)
     return u
+
+
+def _fill_pieces(u: np.ndarray, edges: np.ndarray) -> np.ndarray:
+    """``u`` with stations added evenly between consecutive ``edges`` (the span's ends
+    and knots, all in ``u``) that have fewer than PIECE_INTERVALS intervals between them."""
+    k = np.searchsorted(u, edges)  # (exact: every edge is a station)
+    short = np.flatnonzero(np.diff(k) < PIECE_INTERVALS)
+    if not short.size:
+        return u
+    extra = [np.linspace(edges[i], edges[i + 1], PIECE_INTERVALS + 1)[1:-1] for i in short]
+    return np.unique(np.concatenate([u, *extra]))
 
 
 def _rest_estimate(path: Any, limits: Any, ua: float, ub: float) -> tuple[float, float]:
