@@ -23,6 +23,7 @@ from feedplan.planners import _guard
 from feedplan.planners import _timelaw as tl
 from feedplan.planners import auto as auto_module
 from feedplan.planners import lp as lp_module
+from feedplan.planners._view import SpanView
 from feedplan.planners.cj import plan_span as cj_plan_span
 
 EX1 = fp.Polynomial([[0, 10], [0, 0, 10]])
@@ -363,8 +364,8 @@ def test_default_method_tries_fp_cj_on_a_chain_where_the_optimizer_fails(monkeyp
         raise InfeasibleError("stand-in: HiGHS status 8", step="lp", u=0.0)
 
     monkeypatch.setattr(auto_module.lp, "plan_span", fails)
-    with pytest.raises(InfeasibleError) as exc:
-        fp.plan(prog, lim, cj_budget=1)
+    with pytest.raises(InfeasibleError) as exc:  # (the span itself; the driver would split it)
+        auto_module.plan_span(SpanView(prog, 0.0, 1.0), lim, 0.0, 1.0, cj_budget=1)
     msg = str(exc.value)
     assert "pieces: not tried, a chain of 3 pieces" in msg
     assert "tried as the optimizer failed: budget:" in msg
@@ -452,3 +453,29 @@ def test_optimizer_plans_a_chain_of_short_blends(which):
     long = [d for d in plan.diagnostics["spans"] if d["stations"] > 300]
     assert len(long) == 1  # the chain is one span
     assert fp.verify(plan).ok
+
+
+def test_default_method_splits_a_span_no_construction_plans(monkeypatch):
+    """Rest is always reachable at a joint: a span that neither construction plans is
+    split at the joint nearest the middle of its length, with a stop there, and its
+    halves planned, recursively. Here the optimizer is made to fail on every span of
+    more than one piece (and FP_CJ gets one step): the blended corner ends up as its
+    three pieces, each from rest to rest, and the plan keeps every limit."""
+    prog, lim = _blended_corner()
+    real = auto_module.lp.plan_span
+
+    def fails_on_chains(path, *args, **kwargs):
+        if len(path.pieces) > 1:
+            raise InfeasibleError("stand-in: HiGHS status 8", step="lp", u=0.0)
+        return real(path, *args, **kwargs)
+
+    monkeypatch.setattr(auto_module.lp, "plan_span", fails_on_chains)
+    whole = (0.0, 1.0)
+    plan = fp.plan(prog, lim, cj_budget=1)
+    spans = plan.diagnostics["spans"]
+    cut = [prog.piece_ranges[i][0] for i in range(prog.n_pieces)] + [1.0]
+    assert [(d["u_start"], d["u_end"]) for d in spans] == list(zip(cut[:-1], cut[1:], strict=True))
+    assert all(d["split_from"] == whole for d in spans)
+    assert fp.verify(plan).ok
+    with pytest.raises(InfeasibleError):  # the optimizer alone does not split: it says why
+        fp.plan(prog, lim, method="lp")

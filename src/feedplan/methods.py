@@ -18,13 +18,17 @@ class Method:
     """A planning method: its module in this package (which has ``plan_span``), its
     display name, whether its plans are jerk-confined (the jerk bound is checked), and
     whether it honours per-piece feed caps that vary along a span (``piece_caps``; a
-    method that does not runs each span under its slowest piece's cap)."""
+    method that does not runs each span under its slowest piece's cap), and whether a
+    span it cannot plan is split at a joint of its pieces, with a stop there, and its
+    halves planned (``splits``: the default method never gives up on a feasible span;
+    the others plan the spans as given or say why not)."""
 
     name: str
     label: str
     jerk_confined: bool
     summary: str
     piece_caps: bool = False
+    splits: bool = False
 
     def plan_span(self) -> Any:
         """The method's ``plan_span(path, limits, u_a, u_b, **options)``."""
@@ -37,7 +41,7 @@ class Method:
 #: every method, by name
 METHODS: dict[str, Method] = {m.name: m for m in (
     Method("auto", "auto", True, "per span the faster verified plan of FP_CJ (under a budget "
-           "of construction steps) and the grid optimizer", piece_caps=True),
+           "of construction steps) and the grid optimizer", piece_caps=True, splits=True),
     Method("cj", "FP_CJ", True, "the paper's greedy jerk-confined construction"),
     Method("lp", "LP", True, "the grid optimizer's station profile, certified", piece_caps=True),
     Method("ca", "FP_CA", False, "the time-optimal acceleration-confined plan"),
@@ -57,6 +61,13 @@ def piece_caps(method: str) -> bool:
     unknown names)."""
     m = METHODS.get(method)
     return bool(m and m.piece_caps)
+
+
+def splits(method: str) -> bool:
+    """Whether a span ``method`` cannot plan is split at a joint and planned in parts
+    (False for unknown names)."""
+    m = METHODS.get(method)
+    return bool(m and m.splits)
 
 
 def method_label(method: str) -> str:

@@ -45,7 +45,7 @@ from ..blocks import span_source
 from ..errors import InfeasibleError, InvalidInputError, TimeLimitError
 from ..kinematics import axis_kinematics
 from ..limits import Limits
-from ..methods import jerk_confined, method_label, piece_caps
+from ..methods import jerk_confined, method_label, piece_caps, splits
 from ..paths.base import Path
 from ..paths.composite import Composite
 from ..plan import Plan, chain
@@ -490,7 +490,47 @@ def plan_spans(path: Path, limits: Limits, method: str, plan_span: PlanSpan, *,
             results = _pooled(tasks, workers, bar, time_limit, t0)
     finally:
         bar.close()
+    if splits(method) and isinstance(path, Composite):
+        tasks, results = _split_failures(path, tasks, results)
+        edges = np.array([tasks[0].u_a, *(t.u_b for t in tasks)])
     return _assemble(path, limits, method, tasks, results, edges, workers)
+
+
+def _split_failures(path: Composite, tasks: list[_Task], results: list[tuple]
+                    ) -> tuple[list[_Task], list[tuple]]:
+    """Every failed span of several pieces split at its joint nearest the middle of its
+    length, with a stop there, and its halves planned (in this process), recursively;
+    the parts' diagnostics say so (``split_from``: the span as it was)."""
+    out_t: list[_Task] = []
+    out_r: list[tuple] = []
+
+    def split(task: _Task, res: tuple, whole: tuple[float, float]) -> None:
+        cut = _middle_joint(path, task.u_a, task.u_b) if res[0] == "failed" else None
+        if cut is None:
+            if res[0] == "ok" and whole != (task.u_a, task.u_b):
+                res = (res[0], res[1], {**res[2], "split_from": whole})
+            out_t.append(task)
+            out_r.append(res)
+            return
+        for a, b in ((task.u_a, cut), (cut, task.u_b)):
+            part = dataclasses.replace(task, path=SpanView(path, a, b), u_a=a, u_b=b)
+            split(part, _run_task(part), whole)
+
+    for task, res in zip(tasks, results, strict=True):
+        split(task, res, (task.u_a, task.u_b))
+    return out_t, out_r
+
+
+def _middle_joint(path: Composite, u_a: float, u_b: float) -> float | None:
+    """The joint of ``path``'s pieces inside (u_a, u_b) nearest the middle of the span's
+    length, or None (one piece)."""
+    edges = np.asarray(path._edges[1:-1], dtype=float)
+    inner = edges[(edges > u_a) & (edges < u_b)]
+    if not inner.size:
+        return None
+    s = path.arc_length_at(inner)
+    mid = 0.5 * (float(path.arc_length_at(u_a)) + float(path.arc_length_at(u_b)))
+    return float(inner[int(np.argmin(np.abs(s - mid)))])
 
 
 def _timeout(time_limit: float, done: int, total: int, t0: float) -> TimeLimitError:
