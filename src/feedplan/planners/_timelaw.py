@@ -77,8 +77,13 @@ BLOCK = 64
 #: a coarse grid, then END_M_FINE values below the best coarse one
 END_M_GRID = np.geomspace(1.4, 9.0, 40)
 END_M_FINE = 8
-#: golden-section steps refining each k's m of least need
-END_GOLDEN = 14
+#: refinement of each k's m of least need: END_REFINE_ROUNDS rounds, each sampling
+#: END_REFINE_POINTS values inside the bracket about the best so far (every k in one
+#: evaluation) and keeping the best's neighbours as the next bracket; the bracket
+#: shrinks by 2 / (END_REFINE_POINTS + 1) a round (4 rounds of 8: 2.4e-3 of the grid
+#: step, as 14 golden-section steps' 1.2e-3, in 4 evaluations instead of 15)
+END_REFINE_ROUNDS = 4
+END_REFINE_POINTS = 8
 #: samples of an end interval when its m is chosen (the chosen one is checked again
 #: on REFINE_POINTS)
 END_POINTS = 41
@@ -590,22 +595,29 @@ def _end_table(path: Path, limits: Limits, data: StationData, into_rest: bool,
     kk, mm = np.meshgrid(ks, END_M_GRID, indexing="ij")
     n_grid, d_grid = _end_needs(path, limits, data, into_rest, kk.ravel(), mm.ravel(), p)
     n_grid, d_grid = n_grid.reshape(K, M), d_grid.reshape(K, M)
-    # golden section on every k at once, about its best grid point
+    # bracket refinement on every k at once, about its best grid point
+    rows = np.arange(K)
     j = np.argmin(n_grid, axis=1)
+    best_m, best_n = END_M_GRID[j], n_grid[rows, j]
     lo = END_M_GRID[np.maximum(j - 1, 0)]
     hi = END_M_GRID[np.minimum(j + 1, M - 1)]
-    g = (np.sqrt(5.0) - 1) / 2
-    x1, x2 = hi - g * (hi - lo), lo + g * (hi - lo)
-    f1 = _end_needs(path, limits, data, into_rest, ks, x1, p)[0]
-    f2 = _end_needs(path, limits, data, into_rest, ks, x2, p)[0]
-    for _ in range(END_GOLDEN):
-        left = f1 <= f2  # the minimum lies in [lo, x2]
-        lo, hi = np.where(left, lo, x1), np.where(left, x2, hi)
-        xn = np.where(left, hi - g * (hi - lo), lo + g * (hi - lo))
-        fn = _end_needs(path, limits, data, into_rest, ks, xn, p)[0]
-        x1, x2, f1, f2 = (np.where(left, xn, x2), np.where(left, x1, xn),
-                          np.where(left, fn, f2), np.where(left, f1, fn))
-    mb = np.where(f1 <= f2, x1, x2)
+    frac = np.linspace(0.0, 1.0, END_REFINE_POINTS + 2)[1:-1]
+    for _ in range(END_REFINE_ROUNDS):
+        ms = lo[:, None] + (hi - lo)[:, None] * frac[None, :]  # (K, P)
+        need = _end_needs(path, limits, data, into_rest, np.repeat(ks, frac.size),
+                          ms.ravel(), p)[0].reshape(ms.shape)
+        # the new points, the best so far and the bracket's ends (never chosen), in
+        # order of m: the best of them, and its neighbours as the next bracket
+        xs = np.concatenate([lo[:, None], ms, best_m[:, None], hi[:, None]], axis=1)
+        fs = np.concatenate([np.full((K, 1), np.inf), need, best_n[:, None],
+                             np.full((K, 1), np.inf)], axis=1)
+        order = np.argsort(xs, axis=1, kind="stable")
+        xs, fs = np.take_along_axis(xs, order, 1), np.take_along_axis(fs, order, 1)
+        i = np.argmin(fs, axis=1)
+        best_m, best_n = xs[rows, i], fs[rows, i]
+        lo = xs[rows, np.maximum(i - 1, 0)]
+        hi = xs[rows, np.minimum(i + 1, xs.shape[1] - 1)]
+    mb = best_m
     nb, db = _end_needs(path, limits, data, into_rest, ks, mb, p)
     ms = np.concatenate([np.broadcast_to(END_M_GRID, (K, M)), mb[:, None]], axis=1)
     return (ks, np.concatenate([n_grid, nb[:, None]], axis=1),
