@@ -97,6 +97,9 @@ class PieceBatch:
         does here; without, an arc's factor is folded into its radius term first
         (R dth^k scale, then the rotation)."""
         n, dim = v.size, self.dim
+        if n and self.kind[idx[0]] != 0 and self.kind[idx[0]] != 3 and idx[-1] == idx[0] \
+                and bool((idx == idx[0]).all()):
+            return self._one_closed_form(int(idx[0]), v, orders, scale, dtype, piece_first)
         out = np.empty((len(orders), n, dim), dtype=dtype)
         # lines and arcs (and zeros for the other families), every row at once
         R = self.r.take(idx)
@@ -148,4 +151,37 @@ class PieceBatch:
                 d = np.stack([p._evaluate(v[grp], k, side) for k in orders])
             for j, k in enumerate(orders):
                 out[j, grp] = d[k if len(orders) == 4 else j] * scale[k][grp, None]
+        return out
+
+    def _one_closed_form(self, i: int, v: np.ndarray, orders: tuple[int, ...],
+                         scale: dict[int, np.ndarray], dtype: Any,
+                         piece_first: bool) -> np.ndarray:
+        """:meth:`evaluate` where every point lies on line or arc ``i``: the same
+        arithmetic on that piece's row alone (one-element arrays broadcast where the
+        full form gathers a row per point, so every value rounds as there), without the
+        per-point gathers and index arithmetic."""
+        sl = slice(i, i + 1)
+        R, dth = self.r[sl], self.dth[sl]
+        th = self.a0[sl] + dth * v
+        c, sn = np.cos(th), np.sin(th)
+        a, b = int(self.ax_a[i]), int(self.ax_b[i])
+        lin = self.lin[i]
+        out = np.empty((len(orders), v.size, self.dim), dtype=dtype)
+        for j, k in enumerate(orders):
+            o = out[j]
+            o.fill(0.0)
+            rot = [(c, sn), (-sn, c), (-c, -sn), (sn, -c)][k]
+            if piece_first and k:
+                f = R * dth**k
+                o[:, a] = f * rot[0] * scale[k]
+                o[:, b] = f * rot[1] * scale[k]
+            else:
+                f = R * dth**k * scale[k] if k else R
+                o[:, a] = f * rot[0]
+                o[:, b] = f * rot[1]
+            if k == 0:
+                o += lin * v[:, None]
+                o += self.c[i]
+            elif k == 1:
+                o += lin * scale[1][:, None]
         return out

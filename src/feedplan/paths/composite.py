@@ -174,14 +174,17 @@ class Composite(Path):
         # the lookup table answers where no edge lies in u's bucket; the rest (and any
         # u outside [0, 1] or NaN) goes through searchsorted
         lut = self._lut[sd]
-        b = np.nan_to_num(np.clip(uu * self._lut_g, 0, self._lut_g - 1)).astype(np.intp)
+        # (fmax / fmin: the clip of np.clip, with NaN sent to bucket 0 as nan_to_num did;
+        # such a u is among the hard ones below)
+        b = np.fmin(np.fmax(uu * self._lut_g, 0.0), self._lut_g - 1).astype(np.intp)
         lo, hi = lut.take(b), lut.take(b + 1)
         i = lo
         hard = np.nonzero((lo != hi) | ~((uu >= 0.0) & (uu <= 1.0)))[0]
         if hard.size:
             i[hard] = np.searchsorted(self._edges, uu[hard], side=sd)
         i -= 1
-        np.clip(i, 0, self.n_pieces - 1, out=i)
+        np.maximum(i, 0, out=i)
+        np.minimum(i, self.n_pieces - 1, out=i)
         return i
 
     def _analyse_joints(self) -> list[Joint]:
