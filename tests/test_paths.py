@@ -499,10 +499,12 @@ def _fast_paths():
             Bezier([[0, 0], [10, 0], [0, 10], [10, 10]]),
             SpanView(chain, 0.25 * e[1], 0.75 * e[1]), SpanView(chain, e[2], e[3]), arc,
             # several pieces: the batch tables and the one-point form by its piece alone
-            SpanView(chain, 0.5 * e[1], 0.5 * (e[2] + e[3]))]
+            SpanView(chain, 0.5 * e[1], 0.5 * (e[2] + e[3])),
+            # lines and circular pieces have one-axis forms of their own
+            Helix([1.0, 2.0, 3.0], 4.0, -2.5, 1.7, 0.4), Line([0.0, 1.0, 2.0], [3.0, -2.0, 5.5])]
 
 
-@pytest.mark.parametrize("index", range(12))
+@pytest.mark.parametrize("index", range(14))
 def test_fast_evaluation_forms_equal_the_array_form_bit_for_bit(index):
     # reference: the array evaluation (_evaluate of all axes, one order at a time); the
     # planner's one-axis, one-point and all-orders forms must round exactly as it does,

@@ -72,8 +72,24 @@ class Line(_ConstantSpeed):
             return np.broadcast_to(self._delta, (u.size, self.dim)).astype(u.dtype)
         return np.zeros((u.size, self.dim), dtype=u.dtype)
 
+    # one axis (the planner's root solves): column k of _evaluate, the same roundings
+    def _evaluate_axes(self, u: np.ndarray, order: int, side: str, k: int) -> np.ndarray:
+        if order == 0:
+            return self.p0[k] + u * self._delta[k]
+        return np.full(u.shape, self._delta[k] if order == 1 else 0.0, dtype=u.dtype)
+
+    def _evaluate_axis(self, u: float, order: int, side: str, k: int) -> float:
+        if order == 0:
+            return float(self.p0[k] + u * self._delta[k])
+        return float(self._delta[k]) if order == 1 else 0.0
+
     def to_dict(self) -> dict[str, Any]:
         return {"type": "Line", "p0": self.p0.tolist(), "p1": self.p1.tolist()}
+
+
+#: which entries of the rotated (cos, sin) of _Circular._from_trig are negated, per
+#: entry (the first axis, the second) and order
+_ROT_NEGATED = ((False, True, True, False), (False, False, True, True))
 
 
 class _Circular(_ConstantSpeed):
@@ -99,6 +115,28 @@ class _Circular(_ConstantSpeed):
     def _evaluate(self, u: np.ndarray, order: int, side: str) -> np.ndarray:
         th = self._a0 + self._dth * u
         return self._from_trig(u, order, np.cos(th), np.sin(th))
+
+    # one axis (the planner's root solves): column k of _evaluate, the same roundings
+    # (only the trig function that axis needs)
+    def _evaluate_axes(self, u: np.ndarray, order: int, side: str, k: int) -> np.ndarray:
+        i, j = self._axes[0], self._axes[1]
+        if k == i or k == j:
+            th = self._a0 + self._dth * u
+            f = self._R * self._dth**order
+            # rot[order] = (cos, sin) rotated by order quarter turns: its entry for k
+            second = int(k == j)
+            trig = [np.cos, np.sin][second ^ (order % 2)]
+            out = f * (-trig(th)) if _ROT_NEGATED[second][order] else f * trig(th)
+        elif len(self._axes) == 3 and k == self._axes[2]:
+            rate = self._rise if order == 1 else 0.0
+            out = (self._rise * u if order == 0 else
+                   np.full(u.shape, rate, dtype=np.result_type(u, float)))
+        else:
+            out = np.zeros(u.shape, dtype=np.result_type(u, float))
+        return out + self._c[k] if order == 0 else out
+
+    def _evaluate_axis(self, u: float, order: int, side: str, k: int) -> float:
+        return float(self._evaluate_axes(np.array([u]), order, side, k)[0])
 
     def _from_trig(self, u: np.ndarray, order: int, c: np.ndarray, s: np.ndarray) -> np.ndarray:
         # d^k/du^k (cos th, sin th) = dtheta^k (cos(th + k pi/2), sin(th + k pi/2))
