@@ -443,15 +443,17 @@ def _zigzag_programs(count: int) -> list:
 
 @pytest.mark.parametrize("which", [0, 3])
 def test_optimizer_plans_a_chain_of_short_blends(which):
-    """With the station density alone a blend of 0.1 mm between long lines got one
-    station or none: the first of these chains stalled between stations, the fourth
-    found no profile with u-dot > 0 at every station (each piece now has at least
-    PIECE_INTERVALS intervals). The plan keeps every limit (verify, independent)."""
+    """With the station density alone a blend of 0.1 mm between long lines gets one
+    station or none: the first of these chains stalls between stations, the fourth finds
+    no profile with u-dot > 0 at every station. The optimizer then tries once more with
+    at least PIECE_INTERVALS intervals on every corner blend and the pieces beside it,
+    and its plan keeps every limit (verify, independent)."""
     prog = _zigzag_programs(4)[which]
     lim = fp.Limits(100.0, 1000.0, 2e4)
     plan = fp.plan(prog, lim, method="lp")
     long = [d for d in plan.diagnostics["spans"] if d["stations"] > 300]
     assert len(long) == 1  # the chain is one span
+    assert long[0]["corner_stations"] is True
     assert fp.verify(plan).ok
 
 

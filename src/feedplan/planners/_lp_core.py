@@ -69,6 +69,7 @@ import highspy  # HiGHS directly: ranged rows, the model passed as CSC arrays
 import numpy as np
 
 from ..errors import InfeasibleError, InvalidInputError
+from ..paths.primitives import Line, _Circular
 from ..speed_caps import path_sd2_cap
 
 #: stations of the default (fine) grid
@@ -94,11 +95,18 @@ DEFAULT_MAX_ITER = 60
 _DENSITY_SAMPLES = 2049
 #: a station closer to a knot than this fraction of the local spacing is dropped
 _KNOT_MERGE = 0.3
-#: fewest station intervals between two knots (a piece of a chain): a G64 blend of a
-#: tenth of a millimetre between long lines turns little and is short, so the density
-#: gives it one station or none, while its jerk rows need several (with fewer, the first
-#: LP of a 39-piece Cereal span found no profile with u-dot > 0 at every station)
+#: fewest station intervals of a corner blend and of the pieces beside it, where the
+#: stations of the density alone failed (``corners``): a G64 blend of a tenth of a
+#: millimetre between long lines is short, so the density gives it one station or none,
+#: while its jerk rows need several, and the lines beside it too (with fewer, the first
+#: LP of a 39-piece Cereal span found no profile with u-dot > 0 at every station; with
+#: the blends alone filled, a generated chain of such blends still did). Not the
+#: default: on arcspiral the filled corners left a local jerk peak between stations that
+#: the uniform certificate scaling made 0.9 % of the whole span's time.
 PIECE_INTERVALS = 8
+#: the turning of a piece's tangent [rad] above which a varying-curvature piece is a
+#: corner for PIECE_INTERVALS
+CORNER_ANGLE = 0.1
 #: points along a rest interval where its law is checked (caps on a_1)
 _REST_SAMPLES = 33
 #: points of each round of the line search's grid
@@ -252,7 +260,8 @@ def _density_cdf(path: Any, ua: float, ub: float) -> tuple[np.ndarray, np.ndarra
     return x, cdf
 
 
-def _place(path: Any, ua: float, ub: float, count: int, rest: tuple[float, float]) -> np.ndarray:
+def _place(path: Any, ua: float, ub: float, count: int, rest: tuple[float, float],
+           corners: bool = False) -> np.ndarray:
     """``count`` stations (about; knots are added): rest intervals of the given lengths,
     intervals growing by ``GRADING_RATIO`` away from them up to the spacing of the
     density, the density in between, and every knot."""
@@ -294,21 +303,57 @@ def _place(path: Any, ua: float, ub: float, count: int, rest: tuple[float, float
                 if 0 < c < u.size - 1 and abs(u[c] - kk) < _KNOT_MERGE * loc:
                     keep[c] = False
         u = np.unique(np.concatenate([u[keep], knots]))
-        u = _fill_pieces(u, np.concatenate([[ua], knots, [ub]]))
+        if corners:
+            u = _fill_pieces(path, u, np.concatenate([[ua], knots, [ub]]))
     if u.size < MIN_STATIONS:
         u = np.linspace(ua, ub, MIN_STATIONS)
     return u
 
 
-def _fill_pieces(u: np.ndarray, edges: np.ndarray) -> np.ndarray:
+def _fill_pieces(path: Any, u: np.ndarray, edges: np.ndarray) -> np.ndarray:
     """``u`` with stations added evenly between consecutive ``edges`` (the span's ends
-    and knots, all in ``u``) that have fewer than PIECE_INTERVALS intervals between them."""
+    and knots, all in ``u``) that have fewer than PIECE_INTERVALS intervals between them,
+    where such an interval is a corner (:func:`_corners`) or next to one. (Arcspiral's
+    blends between tangent arcs turn by nothing: filling all of its 2,002 pieces made
+    16,016 stations and a slower plan.)"""
     k = np.searchsorted(u, edges)  # (exact: every edge is a station)
     short = np.flatnonzero(np.diff(k) < PIECE_INTERVALS)
     if not short.size:
         return u
+    corner = _corners(path, edges)
+    near = corner | np.concatenate([[False], corner[:-1]]) | np.concatenate([corner[1:], [False]])
+    short = short[near[short]]
+    if not short.size:
+        return u
     extra = [np.linspace(edges[i], edges[i + 1], PIECE_INTERVALS + 1)[1:-1] for i in short]
     return np.unique(np.concatenate([u, *extra]))
+
+
+def _corners(path: Any, edges: np.ndarray) -> np.ndarray:
+    """Per interval between consecutive ``edges``: whether it is a corner, a piece whose
+    curvature varies (not a line or an arc) that turns the tangent by more than
+    CORNER_ANGLE between its ends (a G64 blend of a corner; a blend between tangent arcs
+    turns by nearly nothing)."""
+    t0 = path.derivatives(edges[:-1], "right")[1]
+    t1 = path.derivatives(edges[1:], "left")[1]
+    n0 = np.linalg.norm(t0, axis=1)
+    n1 = np.linalg.norm(t1, axis=1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        cos = np.einsum("ij,ij->i", t0, t1) / (n0 * n1)
+    turn = np.arccos(np.clip(np.nan_to_num(cos, nan=1.0), -1.0, 1.0))
+    varying = ~_constant_curvature(path, 0.5 * (edges[:-1] + edges[1:]))
+    return varying & (turn > CORNER_ANGLE)
+
+
+def _constant_curvature(path: Any, u: np.ndarray) -> np.ndarray:
+    """Per u, whether the path is a line or an arc (helix) there: the piece of a
+    composite or span view that holds u, or the path itself."""
+    kinds = (Line, _Circular)
+    pieces = getattr(path, "pieces", None)
+    if pieces is None or not hasattr(path, "piece_index"):
+        return np.full(u.shape, isinstance(path, kinds))
+    idx = np.asarray(path.piece_index(u), dtype=int)
+    return np.array([isinstance(pieces[i], kinds) for i in idx.tolist()], dtype=bool)
 
 
 def _rest_estimate(path: Any, limits: Any, ua: float, ub: float) -> tuple[float, float]:
@@ -845,7 +890,7 @@ def _polish(model: _Model, a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np
 
 def optimize_span(path: Any, limits: Any, u_a: float = 0.0, u_b: float = 1.0, *,
                   stations: Any = None, tol: float = DEFAULT_TOL,
-                  max_iter: int = DEFAULT_MAX_ITER) -> StationProfile:
+                  max_iter: int = DEFAULT_MAX_ITER, corners: bool = False) -> StationProfile:
     """Time-optimal station profile of the span [u_a, u_b], from rest to rest.
 
     Parameters
@@ -867,6 +912,10 @@ def optimize_span(path: Any, limits: Any, u_a: float = 0.0, u_b: float = 1.0, *,
         Relative decrease of the station time below which the iteration stops.
     max_iter : int
         Most LPs per level.
+    corners : bool
+        Give every corner blend and the pieces beside it at least PIECE_INTERVALS
+        station intervals (the second try of :func:`~feedplan.planners.lp.plan_span`
+        where the first fails).
 
     Returns
     -------
@@ -901,13 +950,13 @@ def optimize_span(path: Any, limits: Any, u_a: float = 0.0, u_b: float = 1.0, *,
         count = DEFAULT_STATIONS if stations is None else int(stations)
         # coarse level: placement of the fine rest intervals and the first reference
         rest = _rest_estimate(path, limits, ua, ub)
-        uc = _place(path, ua, ub, min(COARSE_STATIONS, count), rest)
+        uc = _place(path, ua, ub, min(COARSE_STATIONS, count), rest, corners)
         mc = _Model(path, limits, uc)
         ac, bc, _, lpc = _iterate(mc, _rough(mc), max(tol, COARSE_TOL), max_iter)
         total += lpc.count
         if limits.jerk(dim) is not None:
             rest = _rest_from_profile(uc, ac, bc)
-        u = _place(path, ua, ub, count, rest)
+        u = _place(path, ua, ub, count, rest, corners)
         aref, bref = np.interp(u, uc, ac), np.interp(u, uc, bc)
     model = _Model(path, limits, u)
     a, b, hist, lp = _iterate(model, aref, tol, max_iter, bref)

@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from ..arcs import Segment
-from ..errors import InvalidInputError
+from ..errors import InfeasibleError, InvalidInputError
 from ..limits import Limits
 from ..paths.base import Path
 from ._lp_core import optimize_span, reoptimize_span
@@ -110,8 +110,10 @@ def plan_span(path: Path, limits: Limits, u_a: float, u_b: float,
         (the optimizer's own figure of the time), ``time_unscaled`` [s] (the time law's
         before certification), ``lambda`` (the certificate's time scaling, >= 1),
         ``end_intervals`` (how many station intervals each end quintic covers),
-        ``end_m`` (their durations, as T u-dot / du at the far station) and
-        ``tightened`` (rounds of local tightening solved).
+        ``end_m`` (their durations, as T u-dot / du at the far station),
+        ``tightened`` (rounds of local tightening solved) and ``corner_stations``
+        (True where the first try failed and the second filled in stations at the
+        corner blends).
 
     Raises
     ------
@@ -121,8 +123,16 @@ def plan_span(path: Path, limits: Limits, u_a: float, u_b: float,
         The station profile stalls inside or cannot be certified.
     """
     opts = check_options(options)
-    profile = optimize_span(path, limits, u_a, u_b, **opts)
-    segs, info = certify(path, limits, profile)
+    try:
+        profile = optimize_span(path, limits, u_a, u_b, **opts)
+        segs, info = certify(path, limits, profile)
+        corners = False
+    except InfeasibleError:
+        # once more with stations filled in at the corner blends (G64 chains of short
+        # blends between lines, where the density leaves a blend without stations)
+        profile = optimize_span(path, limits, u_a, u_b, corners=True, **opts)
+        segs, info = certify(path, limits, profile)
+        corners = True
     rounds = 0
     slow = np.ones(profile.u.size)
     while rounds < TIGHTEN_ROUNDS and info["lambda"] > 1 + TIGHTEN_TOL:
@@ -146,5 +156,6 @@ def plan_span(path: Path, limits: Limits, u_a: float, u_b: float,
             "status": str(profile.status), "time_optimizer": float(profile.time),
             "time_unscaled": float(info["time_unscaled"]), "lambda": float(info["lambda"]),
             "end_intervals": tuple(e.k for e in info["ends"]),
-            "end_m": tuple(e.m for e in info["ends"]), "tightened": rounds}
+            "end_m": tuple(e.m for e in info["ends"]), "tightened": rounds,
+            "corner_stations": corners}
     return segs, diag
