@@ -14,7 +14,7 @@ FP_CJ is the paper's construction on one parametric curve. On a span that is a c
 of several pieces of a composite (a G64 chain of lines, arcs and blends, where the axis
 jerk jumps at every joint) it is not tried by default (``cj_max_pieces``): measured on
 such spans of the CAM programs in ``../shared/gcode/cam`` (3 to 53 pieces), it resolved
-none of twelve even without a step budget (1,100-4,300 steps each), and under its
+none of thirteen even without a step budget (1,100-4,300 steps each), and under its
 budget each cost 1-3 s before the optimizer planned it. Should the optimizer fail on
 such a span, FP_CJ is tried after all.
 
