@@ -185,3 +185,25 @@ class PieceBatch:
             elif k == 1:
                 o += lin * scale[1][:, None]
         return out
+
+    def one_closed_form_axis(self, i: int, v: np.ndarray, order: int, factor: np.ndarray,
+                             k: int) -> np.ndarray:
+        """Axis ``k`` of :meth:`_one_closed_form` for one order, without piece_first
+        (the composite's form; ``factor`` its chain-rule factor of ``order``), the same
+        arithmetic on that axis alone."""
+        a, b = int(self.ax_a[i]), int(self.ax_b[i])
+        out = np.zeros(v.shape)
+        if k == a or k == b:
+            sl = slice(i, i + 1)
+            R, dth = self.r[sl], self.dth[sl]
+            th = self.a0[sl] + dth * v
+            c, sn = np.cos(th), np.sin(th)
+            rot = [(c, sn), (-sn, c), (-c, -sn), (sn, -c)][order]
+            f = R * dth**order * factor if order else R
+            out = f * rot[1] if k == b else f * rot[0]  # (b written after a, as there)
+        if order == 0:
+            out = out + self.lin[i, k] * v
+            out = out + self.c[i, k]
+        elif order == 1:
+            out = out + self.lin[i, k] * factor
+        return out

@@ -169,8 +169,8 @@ class Composite(Path):
         uu = np.real(np.asarray(u)).astype(float)  # the real part (complex-step callers)
         sd = "left" if side == "left" else "right"
         if uu.ndim != 1 or uu.size < 64:
-            i = np.searchsorted(self._edges, uu, side=sd)
-            return np.clip(i - 1, 0, self.n_pieces - 1)
+            i = np.searchsorted(self._edges, uu, side=sd) - 1
+            return np.minimum(np.maximum(i, 0), self.n_pieces - 1)  # (np.clip's values)
         # the lookup table answers where no edge lies in u's bucket; the rest (and any
         # u outside [0, 1] or NaN) goes through searchsorted
         lut = self._lut[sd]
@@ -255,6 +255,19 @@ class Composite(Path):
 
     def _evaluate(self, u: np.ndarray, order: int, side: str) -> np.ndarray:
         return self._derivs_by_piece(u, side, (order,))[0]
+
+    def _evaluate_axes(self, u: np.ndarray, order: int, side: str, k: int) -> np.ndarray:
+        # points on one line or arc (a segment's time-law solve): that axis alone, as
+        # the batch computes it; elsewhere column k of _evaluate
+        if u.size > 1 and not np.iscomplexobj(u):
+            idx = self.piece_index(u, side)
+            i = int(idx[0])
+            if (idx[-1] == i and self._batch.kind[i] in (1, 2)
+                    and bool((idx == i).all())):
+                w = self._width.take(idx)
+                v = np.clip((u - self._edges.take(idx)) / w, 0.0, 1.0)
+                return self._batch.one_closed_form_axis(i, v, order, w**-order, k)
+        return self._evaluate(u, order, side)[:, k]
 
     def _derivatives(self, u: np.ndarray, side: str) -> np.ndarray:
         return self._derivs_by_piece(u, side, (0, 1, 2, 3))
