@@ -282,3 +282,22 @@ def test_large_random_chains_match_piecewise_evaluation():
         s = c.arc_length_at(np.sort(u))
         assert np.all(np.diff(s) >= 0), trial
         np.testing.assert_allclose(c.u_at_arc_length(s), np.sort(u), rtol=1e-9, atol=1e-11)
+
+
+def test_one_axis_form_on_one_piece_equals_the_array_form():
+    # a segment's time-law solve evaluates one axis at points of one piece; the
+    # composite's one-axis form there (the batch's arithmetic on that axis alone) must
+    # give the array form's values exactly, on lines, arcs and helices, both sides
+    helix = Helix([10.0, 5.0, 0.0], 5.0, 8.0, 0.25, -np.pi / 2)  # a quarter turn, rising 2
+    start, end = helix.evaluate(0.0), helix.evaluate(1.0)
+    pieces = [Line(start - [10.0, 0.0, 0.0], start), helix, Line(end, end + [0.0, 10.0, 0.0])]
+    comp = Composite(pieces)
+    e = np.asarray(comp._edges)
+    rng = np.random.default_rng(4)
+    for i in range(comp.n_pieces):
+        u = np.sort(rng.uniform(e[i], e[i + 1], 30))
+        for side in ("left", "right"):
+            for order in range(4):
+                full = comp._evaluate(u, order, side)
+                for k in range(comp.dim):
+                    assert np.array_equal(comp._evaluate_axes(u, order, side, k), full[:, k])
