@@ -107,12 +107,13 @@ class SpanView(Path):
         v = vr + 1j * np.imag(v) if np.iscomplexobj(v) else vr
         f = self.scale / w
         scale = {k: f**k for k in set(orders) | {1}}
-        i = self._one_piece(idx)
-        if i is not None and not np.iscomplexobj(v):  # every point on one piece: its own
-            p = self.pieces[i]  # forms (the batch's piece_first values, bit for bit)
+        one = self._one_piece(idx)
+        if one is not None and not np.iscomplexobj(v):  # every point on one piece: its own
+            p = self.pieces[one]  # forms (the batch's piece_first values, bit for bit)
             d = (p._derivatives(v, side) if orders == (0, 1, 2, 3)
                  else [p._evaluate(v, k, side) for k in orders])
             return np.stack([d[j] * scale[k][:, None] for j, k in enumerate(orders)])
+        assert self._batch is not None  # (several pieces)
         return self._batch.evaluate(idx, v, side, orders, scale, np.result_type(x, float),
                                     piece_first=True)
 

@@ -147,8 +147,8 @@ def plan_span(path: Path, limits: Limits, u_a: float, u_b: float,
             lp_res, lp_error = None, _reason(exc)
     if lp_res is None and chain and not cj_refused:  # the optimizer failed: FP_CJ after all
         cj_res, why = _run_cj(path, limits, cj_limits, u_a, u_b, cj_opts)
-        cj_error += f"; tried as the optimizer failed: {why}" if why else (
-            "; planned as the optimizer failed")
+        cj_error = f"{cj_error}; " + (f"tried as the optimizer failed: {why}" if why
+                                      else "planned as the optimizer failed")
     if lp_res is None and cj_refused and not limits.has_speed_caps:
         # only the feed caps vary: FP_CJ under the slowest of them is a valid plan
         slow = constant_feed_limits(path, limits, u_a, u_b, slowest_feed=True)
