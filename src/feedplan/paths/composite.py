@@ -246,12 +246,17 @@ class Composite(Path):
             if len(orders) == 4:
                 return p._derivatives(v1, side) / (w1 ** np.arange(4))[:, None, None]
             return np.stack([p._evaluate(v1, k, side) / w1**k for k in orders])
+        v, w = self._on_pieces(u, idx)
+        scale = {k: w**-k for k in set(orders) | {1}}
+        return self._batch.evaluate(idx, v, side, orders, scale, dtype)
+
+    def _on_pieces(self, u: np.ndarray, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Each point's parameter on its piece ``idx`` (clipped to [0, 1]) and the
+        piece's width in u."""
         w = self._width.take(idx)
         v = (u - self._edges.take(idx)) / w
         vr = np.clip(np.real(v), 0.0, 1.0)
-        v = vr + 1j * np.imag(v) if np.iscomplexobj(v) else vr
-        scale = {k: w**-k for k in set(orders) | {1}}
-        return self._batch.evaluate(idx, v, side, orders, scale, dtype)
+        return (vr + 1j * np.imag(v) if np.iscomplexobj(v) else vr), w
 
     def _evaluate(self, u: np.ndarray, order: int, side: str) -> np.ndarray:
         return self._derivs_by_piece(u, side, (order,))[0]
@@ -264,8 +269,7 @@ class Composite(Path):
             i = int(idx[0])
             if (idx[-1] == i and self._batch.kind[i] in (1, 2)
                     and bool((idx == i).all())):
-                w = self._width.take(idx)
-                v = np.clip((u - self._edges.take(idx)) / w, 0.0, 1.0)
+                v, w = self._on_pieces(u, idx)
                 return self._batch.one_closed_form_axis(i, v, order, w**-order, k)
         return self._evaluate(u, order, side)[:, k]
 

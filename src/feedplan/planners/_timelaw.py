@@ -796,16 +796,8 @@ def _breakpoint_needs(path: Path, limits: Limits, segs: list[Segment]) -> float:
         idx = np.clip(idx, 0, len(segs) - 1)
         for i in np.unique(idx).tolist():
             m = idx == i
-            u, s, w, z = _one_sided_state(segs[i], bp[m], side)
-            with np.errstate(invalid="ignore", over="ignore"):
-                _, _, acc, jerk, feed = axis_kinematics(path, bp[m], s, w, z, side=side)
-            need = _speed_need(path, limits, bp[m], s, feed,
-                               np.full(bp[m].shape, side == "left"))
-            A, J = limits.acceleration(path.dim), limits.jerk(path.dim)
-            if A is not None:
-                need = np.maximum(need, np.sqrt(np.max(np.abs(acc) / A[None, :], axis=1)))
-            if J is not None:
-                need = np.maximum(need, np.cbrt(np.max(np.abs(jerk) / J[None, :], axis=1)))
+            _, s, w, z = _one_sided_state(segs[i], bp[m], side)
+            need = _ratios(path, limits, bp[m], s, w, z, np.full(bp[m].shape, side == "left"))
             worst = max(worst, float(np.nanmax(need)))
     return worst
 

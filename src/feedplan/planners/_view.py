@@ -101,11 +101,7 @@ class SpanView(Path):
             d = (p._derivatives(v, side) if orders == (0, 1, 2, 3)
                  else [p._evaluate(v, k, side) for k in orders])
             return np.stack([d[j] * f1**k for j, k in enumerate(orders)])
-        w = self._width.take(idx)
-        v = (u - self._edges.take(idx)) / w
-        vr = _clip01(np.real(v))
-        v = vr + 1j * np.imag(v) if np.iscomplexobj(v) else vr
-        f = self.scale / w
+        v, f = self._on_pieces(u, idx)
         scale = {k: f**k for k in set(orders) | {1}}
         one = self._one_piece(idx)
         if one is not None and not np.iscomplexobj(v):  # every point on one piece: its own
@@ -116,6 +112,14 @@ class SpanView(Path):
         assert self._batch is not None  # (several pieces)
         return self._batch.evaluate(idx, v, side, orders, scale, np.result_type(x, float),
                                     piece_first=True)
+
+    def _on_pieces(self, u: np.ndarray, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Several pieces: each point's parameter on its piece ``idx`` (clipped to
+        [0, 1]) and the chain-rule factor d(piece parameter) / dx, from the program's u."""
+        w = self._width.take(idx)
+        v = (u - self._edges.take(idx)) / w
+        vr = _clip01(np.real(v))
+        return (vr + 1j * np.imag(v) if np.iscomplexobj(v) else vr), self.scale / w
 
     @staticmethod
     def _one_piece(idx: np.ndarray) -> int | None:
@@ -168,9 +172,8 @@ class SpanView(Path):
             if i is None:
                 return super()._evaluate_axes(u, order, side, k)
             # every point on one piece: its own one-axis form, as _derivs rounds
-            w = self._width.take(idx)
-            v = _clip01((g - self._edges.take(idx)) / w)
-            return self.pieces[i]._evaluate_axes(v, order, side, k) * (self.scale / w)**order
+            v, f = self._on_pieces(g, idx)
+            return self.pieces[i]._evaluate_axes(v, order, side, k) * f**order
         r = self._v1 - self._v0
         v = _clip01(self._v0 + r * _clip01(u))
         return self.pieces[0]._evaluate_axes(v, order, side, k) * r**order
