@@ -501,10 +501,17 @@ def _fast_paths():
             # several pieces: the batch tables and the one-point form by its piece alone
             SpanView(chain, 0.5 * e[1], 0.5 * (e[2] + e[3])),
             # lines and circular pieces have one-axis forms of their own
-            Helix([1.0, 2.0, 3.0], 4.0, -2.5, 1.7, 0.4), Line([0.0, 1.0, 2.0], [3.0, -2.0, 5.5])]
+            Helix([1.0, 2.0, 3.0], 4.0, -2.5, 1.7, 0.4), Line([0.0, 1.0, 2.0], [3.0, -2.0, 5.5]),
+            # expressions: the one-point forms run the array code on numpy scalars, where
+            # numpy's power takes no shortcut for x**2, x**-1, x**0.5 (written out)
+            ExpressionPath(["20*cos(2*(-pi/4+pi/2*u))*cos(-pi/4+pi/2*u)",
+                            "20*cos(2*(-pi/4+pi/2*u))*sin(-pi/4+pi/2*u)"]),
+            ExpressionPath(["(u+0.5)**0.5*3 + 1/(u+1) + tan(u)**2.0 + u**1.0",
+                            "sqrt(1+u**2)*exp(u) - 1/(1+cos(u))**2",
+                            "log(2+u)**(-1.0)*u**3 + (1+u)**1.5 + (2*u+1)**2"])]
 
 
-@pytest.mark.parametrize("index", range(14))
+@pytest.mark.parametrize("index", range(16))
 def test_fast_evaluation_forms_equal_the_array_form_bit_for_bit(index):
     # reference: the array evaluation (_evaluate of all axes, one order at a time); the
     # planner's one-axis, one-point and all-orders forms must round exactly as it does,
@@ -526,6 +533,22 @@ def test_fast_evaluation_forms_equal_the_array_form_bit_for_bit(index):
         for order in range(4):
             for k in range(path.dim):
                 assert np.array_equal(path._evaluate_axes(u, order, side, k), full[order][:, k])
+
+
+def test_expression_one_point_forms_round_as_the_array_form():
+    # the one-point forms run the lambdified code on a numpy scalar; numpy's array power
+    # takes shortcuts (x**2 as x*x, x**-1 as 1/x, x**0.5 as sqrt) its scalar power does
+    # not, so 1 point in a few hundred would differ in its last bit were the printer not
+    # to write those powers out: many points, every order and axis
+    path = _fast_paths()[15]
+    u = np.random.default_rng(11).random(4000)
+    full = np.stack([path._evaluate(u, k, "right") for k in range(4)])
+    one_point = np.array([path._derivatives_at(x, "right") for x in u.tolist()])
+    assert np.array_equal(one_point, full.transpose(1, 0, 2))
+    for order in range(4):
+        for k in range(path.dim):
+            axis = np.array([path._evaluate_axis(x, order, "right", k) for x in u.tolist()])
+            assert np.array_equal(axis, full[order][:, k])
 
 
 # --- one curve, three representations: the same evaluations bit for bit ------------

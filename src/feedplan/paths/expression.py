@@ -5,6 +5,13 @@ syntax tree is translated node by node into a sympy expression; only numbers, th
 symbol ``u``, the constants ``pi`` and ``E`` and a fixed list of elementary functions
 are accepted. Nothing is ever passed to ``eval``. Derivatives up to order 3 are
 symbolic (sympy) and lambdified to numpy.
+
+The lambdified code is printed by :class:`_ArrayPrinter`, which writes out the powers
+numpy's array power would compute by a shortcut (x**2 as x*x, x**-1 as 1/x, x**0.5 as
+sqrt(x), as numpy's ``fast_scalar_power`` does): the array values are those of the
+plain numpy printer, and the same code called on a numpy float scalar (the planners'
+one-point forms, several times cheaper than on a one-element array) rounds exactly as
+the array form, where numpy's scalar power would call pow() instead.
 """
 
 from __future__ import annotations
@@ -14,6 +21,7 @@ from typing import Any
 
 import numpy as np
 import sympy as sp
+from sympy.printing.numpy import NumPyPrinter
 
 from ..errors import InvalidInputError
 from .base import Path
@@ -131,6 +139,30 @@ def parse_expression(text: Any, axis: int = 0) -> sp.Expr:
     return expr
 
 
+class _ArrayPrinter(NumPyPrinter):
+    """numpy's printer with the powers of numpy's array shortcut written out (see the
+    module docstring): the printed code rounds the same on arrays and on numpy scalars."""
+
+    def _print_Pow(self, expr: sp.Pow, rational: bool = False) -> str:
+        e = float(expr.exp) if expr.exp.is_number and expr.exp.is_real else None
+        if e in (1.0, 2.0, -1.0, 0.5):  # (an integer, rational or float exponent)
+            base = f"({self._print(expr.base)})"
+            if e == 1.0:
+                return f"(+{base})"
+            if e == 2.0:
+                return f"({base}*{base})"
+            if e == -1.0:
+                return f"(1.0/{base})"
+            return f"{self._module_format('numpy.sqrt')}({base})"
+        return super()._print_Pow(expr, rational=rational)
+
+
+def _lambdify(expr: Any) -> Any:
+    """``expr`` (an expression or a nested list of them) as a function of u, printed by
+    :class:`_ArrayPrinter`."""
+    return sp.lambdify(U, expr, modules="numpy", printer=_ArrayPrinter)
+
+
 def _power_form(exprs: list[sp.Expr]) -> Polynomial | None:
     """The Polynomial of ``exprs`` where every one is a polynomial in u, else None."""
     if not all(e.is_polynomial(U) for e in exprs):
@@ -175,7 +207,9 @@ class ExpressionPath(Path):
         self.symbolic = [exprs]
         for _ in range(3):
             self.symbolic.append([sp.diff(e, U) for e in self.symbolic[-1]])
-        self._funcs = [[sp.lambdify(U, e, modules="numpy") for e in row] for row in self.symbolic]
+        self._funcs = [[_lambdify(e) for e in row] for row in self.symbolic]
+        #: every order and axis at one point, in one call (the planners' one-point form)
+        self._all_orders = _lambdify(self.symbolic)
         self._power: Polynomial | None = None
         self._check_finite()
         self._check_regular("ExpressionPath")
@@ -214,6 +248,25 @@ class ExpressionPath(Path):
         if self._power is not None:
             return self._power._derivatives(u, side)
         return super()._derivatives(u, side)
+
+    # one point and one axis (the planners' root solves and margins): the same code on a
+    # numpy float scalar, which rounds as the array form (module docstring)
+    def _evaluate_axis(self, u: float, order: int, side: str, k: int) -> float:
+        if self._power is not None:
+            return self._power._evaluate_axis(u, order, side, k)
+        return float(self._funcs[order][k](np.float64(u)))
+
+    def _derivatives_at(self, u: float, side: str) -> list[list[float]]:
+        if self._power is not None:
+            return self._power._derivatives_at(u, side)
+        return [[float(v) for v in row] for row in self._all_orders(np.float64(u))]
+
+    def _evaluate_axes(self, u: np.ndarray, order: int, side: str, k: int) -> np.ndarray:
+        if self._power is not None:
+            return self._power._evaluate_axes(u, order, side, k)
+        out = np.empty(u.size, dtype=np.result_type(u, float))
+        out[:] = self._funcs[order][k](u)  # a constant derivative comes back as a scalar
+        return out
 
     def to_dict(self) -> dict[str, Any]:
         return {"type": "ExpressionPath", "expressions": list(self.expressions)}

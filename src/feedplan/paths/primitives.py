@@ -90,6 +90,8 @@ class Line(_ConstantSpeed):
 #: which entries of the rotated (cos, sin) of _Circular._from_trig are negated, per
 #: entry (the first axis, the second) and order
 _ROT_NEGATED = ((False, True, True, False), (False, False, True, True))
+#: cos and sin, indexed as the rotated pair's entry
+_TRIG = (np.cos, np.sin)
 
 
 class _Circular(_ConstantSpeed):
@@ -125,7 +127,7 @@ class _Circular(_ConstantSpeed):
             f = self._R * self._dth**order
             # rot[order] = (cos, sin) rotated by order quarter turns: its entry for k
             second = int(k == j)
-            trig = [np.cos, np.sin][second ^ (order % 2)]
+            trig = _TRIG[second ^ (order % 2)]
             out = f * (-trig(th)) if _ROT_NEGATED[second][order] else f * trig(th)
         elif len(self._axes) == 3 and k == self._axes[2]:
             rate = self._rise if order == 1 else 0.0
@@ -135,8 +137,38 @@ class _Circular(_ConstantSpeed):
             out = np.zeros(u.shape, dtype=np.result_type(u, float))
         return out + self._c[k] if order == 0 else out
 
+    # one point (the planner's root solves and margins): the same arithmetic on floats,
+    # numpy's cos and sin called on a float (the ufunc's own loop: the array's roundings)
     def _evaluate_axis(self, u: float, order: int, side: str, k: int) -> float:
-        return float(self._evaluate_axes(np.array([u]), order, side, k)[0])
+        i, j = self._axes[0], self._axes[1]
+        out: float
+        if k == i or k == j:
+            th = self._a0 + self._dth * u
+            f = self._R * self._dth**order
+            second = int(k == j)
+            t = float(_TRIG[second ^ (order % 2)](th))
+            out = f * -t if _ROT_NEGATED[second][order] else f * t
+        elif len(self._axes) == 3 and k == self._axes[2]:
+            out = self._rise * u if order == 0 else (self._rise if order == 1 else 0.0)
+        else:
+            out = 0.0
+        return float(out + self._c[k]) if order == 0 else float(out)
+
+    def _derivatives_at(self, u: float, side: str) -> list[list[float]]:
+        th = self._a0 + self._dth * u
+        c, s = float(np.cos(th)), float(np.sin(th))
+        i, j = self._axes[0], self._axes[1]
+        rows = []
+        for order, rot in enumerate(((c, s), (-s, c), (-c, -s), (s, -c))):
+            f = self._R * self._dth**order
+            row = [0.0] * self.dim
+            row[i], row[j] = f * rot[0], f * rot[1]
+            if len(self._axes) == 3 and order < 2:
+                row[self._axes[2]] = self._rise * u if order == 0 else self._rise
+            if order == 0:
+                row = [float(x + ck) for x, ck in zip(row, self._c, strict=True)]
+            rows.append([float(x) for x in row])
+        return rows
 
     def _from_trig(self, u: np.ndarray, order: int, c: np.ndarray, s: np.ndarray) -> np.ndarray:
         # d^k/du^k (cos th, sin th) = dtheta^k (cos(th + k pi/2), sin(th + k pi/2))
