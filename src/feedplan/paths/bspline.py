@@ -234,9 +234,18 @@ class BSpline(Path):
         return self._rational(u, side, order)[order]
 
     def _derivatives(self, u: np.ndarray, side: str) -> np.ndarray:
-        if self.weights is None:
-            return np.stack([self._homogeneous(u, k, side) for k in range(4)])
-        return self._rational(u, side, 3)
+        if self.weights is not None:
+            return self._rational(u, side, 3)
+        # _homogeneous of each order, the interval found once
+        i = self._interval(u, side)
+        x = (u - self._starts[i])[:, None]
+        out = np.empty((4, u.size, self.dim), dtype=np.result_type(u, float))
+        for k, c in enumerate(self._coef):
+            acc = c[i, 0].astype(out.dtype)
+            for j in range(1, c.shape[1]):
+                acc = acc * x + c[i, j]
+            out[k] = acc
+        return out
 
     def _rational(self, u: np.ndarray, side: str, kmax: int,
                   axis: int | None = None) -> np.ndarray:
