@@ -83,8 +83,14 @@ COARSE_TOL = 1e-4
 MIN_STATIONS = 4
 #: rest interval length as a fraction of the coarse solution's first jerk phase
 REST_FRACTION = 0.3
-#: geometric growth of the intervals next to a rest interval
-GRADING_RATIO = 1.15
+#: geometric growth of the intervals next to a rest interval. Near rest the optimum's
+#: u-ddot grows as (u - u_0)^(1/3), which b linear in u follows with an error of the
+#: order of du / (u - u_0) = GRADING_RATIO - 1 on every graded interval, however many
+#: stations the density gives (the loss does not fall with the station count there).
+#: Measured on the suite at 301 stations (gaps to the collocation optimum): 1.15 gave
+#: the cubic Bezier S-curve +0.225 % and Example 1 +0.270 %, 1.08 +0.182 % and +0.210 %
+#: with 5-20 % more stations, 1.04 +0.153 % and +0.161 % with 20-45 % more
+GRADING_RATIO = 1.08
 #: weight of the turning angle (against arc length) in the station density
 TURNING_WEIGHT = 0.5
 #: default relative decrease of T below which the iteration stops
