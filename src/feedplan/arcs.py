@@ -295,11 +295,7 @@ class AxisMotionArc(Segment):
         end = u >= self.u_end
         if end.any():
             d[:, end] = self.path.derivatives(u[end], "left")
-        x1, x2, x3 = d[1][:, k], d[2][:, k], d[3][:, k]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            s = v / x1
-            w = (a - x2 * s * s) / x1
-            z = (self.j - x3 * s**3 - 3 * x2 * s * w) / x1
+        s, w, z = axis_rates(v, a, self.j, d[1][:, k], d[2][:, k], d[3][:, k])
         if self._passages():
             self._rates_near_passage(u, tau, s, w, z)
         return u, s, w, z
@@ -456,16 +452,33 @@ class ConstantSpeedArc(Segment):
         return d
 
 
+def axis_rates(v: Any, a: Any, j: Any, x1: np.ndarray, x2: np.ndarray, x3: np.ndarray):
+    """(s, w, z) where the control axis moves with velocity v [mm/s], acceleration a
+    [mm/s^2] and jerk j [mm/s^3], from its derivatives x1, x2, x3 along u (the
+    quotients of :meth:`AxisMotionArc._state`; floats or arrays of one shape)."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s = v / x1
+        w = (a - x2 * s * s) / x1
+        z = (j - x3 * s**3 - 3 * x2 * s * w) / x1
+    return s, w, z
+
+
 def speed_arc_state(path: Path, feed: float, u: np.ndarray):
     """(s, w, z) on the speed arc sigma(u) s = feed, at parameter values u."""
-    d = path.derivatives(u)
+    return speed_arc_rates(path.derivatives(u), feed, feed**2)
+
+
+def speed_arc_rates(d: np.ndarray, feed: Any, feed2: Any):
+    """(s, w, z) on the speed arc sigma(u) s = feed from the path's derivatives ``d``
+    (shape (4, n, dim)), the feed [mm/s] and its square ``feed2`` (given: a float's
+    ``**`` and an array's round differently)."""
     r1, r2, r3 = d[1], d[2], d[3]
     sig = np.linalg.norm(r1, axis=1)
     sig1 = np.einsum("ij,ij->i", r1, r2) / sig
     sig2 = (np.einsum("ij,ij->i", r2, r2) + np.einsum("ij,ij->i", r1, r3) - sig1**2) / sig
     s = feed / sig
-    w = -(feed**2) * sig1 / sig**3
-    dw = -(feed**2) * (sig2 / sig**3 - 3 * sig1**2 / sig**4)
+    w = -feed2 * sig1 / sig**3
+    dw = -feed2 * (sig2 / sig**3 - 3 * sig1**2 / sig**4)
     return s, w, s * dw
 
 

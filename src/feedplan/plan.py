@@ -10,13 +10,13 @@ from __future__ import annotations
 
 import json
 from collections import Counter
-from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path as FsPath
 from typing import Any
 
 import numpy as np
 
+from ._batched.table import SegmentTable
 from ._files import output_path
 from .arcs import Segment, segment_from_dict
 from .chord_error import chord_errors_along
@@ -59,19 +59,6 @@ class AxisState:
     acceleration: np.ndarray
     jerk: np.ndarray
     feed: Any
-
-
-def _runs(idx: np.ndarray) -> Iterator[tuple[int, slice | np.ndarray]]:
-    """(segment index, where) for each segment that ``idx`` (shape (n,)) names, in
-    increasing order; ``where`` selects its entries in their order (a slice where
-    ``idx`` is sorted, as on a time grid). One pass over ``idx``, not one per segment."""
-    if idx.size == 0:
-        return
-    order = None if np.all(idx[1:] >= idx[:-1]) else np.argsort(idx, kind="stable")
-    ordered = idx if order is None else idx[order]
-    cuts = np.flatnonzero(ordered[1:] != ordered[:-1]) + 1
-    for a, b in zip(np.r_[0, cuts], np.r_[cuts, idx.size], strict=True):
-        yield int(ordered[a]), slice(a, b) if order is None else order[a:b]
 
 
 @dataclass(eq=False)
@@ -133,12 +120,20 @@ class Plan:
         if np.any(~np.isfinite(tt)):
             raise InvalidInputError("t must be finite")
         tt = np.clip(tt, 0.0, self.total_time)
-        out = [np.empty_like(tt) for _ in range(4)]
-        for i, m in _runs(self._index_t(tt)):
-            vals = self.segments[i].state(tt[m])
-            for o, v in zip(out, vals, strict=True):
-                o[m] = v
-        return out[0], out[1], out[2], out[3]
+        u, s, w, z = self._segment_table().state(self._index_t(tt), tt)
+        return u, s, w, z
+
+    def __getstate__(self) -> dict[str, Any]:
+        # (the table is derived: rebuilt on use, not sent to another process)
+        return {k: v for k, v in self.__dict__.items() if k != "_table"}
+
+    def _segment_table(self) -> SegmentTable:
+        """The segments stacked for batched evaluation (built on first use: a plan and
+        its segments do not change after it is made)."""
+        table = self.__dict__.get("_table")
+        if table is None:
+            table = self.__dict__["_table"] = SegmentTable(self.segments)
+        return table
 
     def at_time(self, t: Any) -> AxisState:
         """Axis position, velocity, acceleration and jerk, and the feed, at times ``t``.
@@ -184,9 +179,7 @@ class Plan:
     def t_at(self, u: Any) -> np.ndarray | float:
         """Time [s] at which the plan reaches parameter u (vectorized)."""
         uu = np.clip(np.atleast_1d(np.asarray(u, dtype=float)), 0.0, 1.0)
-        out = np.empty_like(uu)
-        for i, m in _runs(self._index_u(uu)):
-            out[m] = self.segments[i].time_at(uu[m])
+        out = self._segment_table().time_at(self._index_u(uu), uu)
         return float(out[0]) if np.ndim(u) == 0 else out
 
     def u_dot(self, u: Any) -> np.ndarray | float:
