@@ -2,8 +2,8 @@
 u from x_k(u) = x by one grouped Newton solve over all the samples.
 
 Each sample has its own control axis k and bracket [min(u_start, u_end), max(...)]
-from its segment; the path is evaluated at the array of all the samples' u (every
-axis) and each sample takes its own axis's column. Arcs whose ends lie on a VSC1
+from its segment; the path is evaluated at the samples' u one control axis at a time
+(its one-axis form, the array form's column bit for bit). Arcs whose ends lie on a VSC1
 passage (:meth:`~feedplan.arcs.AxisMotionArc._passages`) and acceleration arcs through
 their axis's zero of x_k' (``u_zero``) are left to their own ``state``.
 """
@@ -56,7 +56,17 @@ class AxisMotionForm(BatchForm):
 
         def array_form(order: int):
             def f(uu: np.ndarray, at: np.ndarray) -> np.ndarray:
-                return path._evaluate(uu, order, "right")[np.arange(uu.size), axis[at]]
+                # each sample's own axis only (one call per axis present): the column
+                # of the array form, bit for bit (the paths' one-axis forms promise it)
+                k = axis[at]
+                first = int(k[0])
+                if np.all(k == first):
+                    return path._evaluate_axes(uu, order, "right", first)
+                out = np.empty(uu.size)
+                for kk in np.unique(k).tolist():
+                    m = k == kk
+                    out[m] = path._evaluate_axes(uu[m], order, "right", kk)
+                return out
             return f
 
         def alone_form(order: int):
