@@ -289,12 +289,17 @@ class AxisMotionArc(Segment):
         u = self._u_of_x(x)
         if self._passages():
             u = self._near_passage(u, tau, "u")
-        d = self.path.derivatives(u)
         # at u_end the segment's own piece is the one to the left (a joint may follow,
         # where side="right" gives the next piece's derivatives, e.g. x_k' = 0)
-        end = u >= self.u_end
-        if end.any():
-            d[:, end] = self.path.derivatives(u[end], "left")
+        if u.shape == (1,):  # the planner's one-point states: the paths' one-point form
+            side = "left" if u[0] >= self.u_end else "right"
+            d = np.array(self.path._derivatives_at(min(max(float(u[0]), 0.0), 1.0),
+                                                   side))[:, None, :]
+        else:
+            d = self.path.derivatives(u)
+            end = u >= self.u_end
+            if end.any():
+                d[:, end] = self.path.derivatives(u[end], "left")
         s, w, z = axis_rates(v, a, self.j, d[1][:, k], d[2][:, k], d[3][:, k])
         if self._passages():
             self._rates_near_passage(u, tau, s, w, z)
