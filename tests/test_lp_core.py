@@ -177,6 +177,38 @@ def test_solver_status_other_than_optimal_raises(monkeypatch):
     assert info.value.step == "lp" and info.value.u == 0.0
 
 
+def test_an_lp_the_dual_simplex_leaves_without_a_status_is_solved_by_the_primal():
+    # a planar helix in 3 axes (no z motion) whose rest intervals come out at 1.3e-6:
+    # graded at 1.08 they are 349 stations, and HiGHS's dual simplex stops on the first
+    # LP with status 'unknown' (from a warm or a cold start); the primal simplex solves it
+    path = fp.Helix([1.0, 2.0, -1.0], 15.107452271925075, 0.0, 2.0261237505023217, 1.998098)
+    lim = fp.Limits(vmax=162.69529973305637, amax=(1164.8037371832208, 1076.6481257425964,
+                                                   100.0023026116027),
+                    jmax=(13981.410143732335, 43066.66096536879, 134549.23430913445))
+    u = _lp_core._place(path, 0.0, 1.0, 61, _lp_core._rest_estimate(path, lim, 0.0, 1.0),
+                        ratio=1.08)
+    assert u.size == 349
+    prof = optimize_span(path, lim, stations=u)
+    assert prof.status == "optimal"
+    assert max(station_ratios(path, lim, prof).values()) <= 1 + 1e-9
+    assert prof.time >= path.length / lim.vmax
+
+
+def test_coarse_level_is_graded_coarsely():
+    # the same helix with J_y = J_x (a problem of the default method's large profile):
+    # graded at the fine level's 1.08 its coarse grid was 349 stations, on which the first
+    # LP from the rough reference found no profile with u-dot > 0 at every station
+    path = fp.Helix([1.0, 2.0, -1.0], 15.107452271925075, 0.0, 2.0261237505023217, 1.998098)
+    lim = fp.Limits(vmax=162.69529973305637, amax=(1164.8037371832208, 1076.6481257425964,
+                                                   100.0),
+                    jmax=(13981.410143732335, 13981.410143732335, 134549.23430913445))
+    prof = optimize_span(path, lim)
+    assert prof.status == "optimal"
+    assert max(station_ratios(path, lim, prof).values()) <= 1 + 1e-9
+    plan = fp.plan(path, lim, method="lp")
+    assert fp.verify(plan).ok
+
+
 def test_rest_intervals_hold_all_along(ex1):
     """The rest law u = u_0 + j t^3 / 6 (j = a_1^(3/2) / (4.5 du^2)), sampled densely in
     time on the first and the last interval, keeps every bound (not only at u_1)."""

@@ -91,6 +91,12 @@ REST_FRACTION = 0.3
 #: the cubic Bezier S-curve +0.225 % and Example 1 +0.270 %, 1.08 +0.182 % and +0.210 %
 #: with 5-20 % more stations, 1.04 +0.153 % and +0.161 % with 20-45 % more
 GRADING_RATIO = 1.08
+#: the same growth on the coarse level, which only places the fine stations and gives
+#: their first reference: there the graded stations (about ln(spacing / rest interval)
+#: / ln(ratio) at each end) would otherwise be most of the coarse grid where the rest
+#: estimate is small (a helix whose first rest interval was 1e-4 of the spacing had a
+#: coarse grid of 349 stations at 1.08, and its first LP found no profile)
+COARSE_GRADING_RATIO = 1.15
 #: weight of the turning angle (against arc length) in the station density
 TURNING_WEIGHT = 0.5
 #: default relative decrease of T below which the iteration stops
@@ -125,6 +131,10 @@ _MIN_STEP = 1e-12
 #: equality rows to ~1e-7 of a's scale, and a u-dot^2 plateau at a slow feed cap (a
 #: G-code block at a tenth of its neighbours' F) left them 3.6e-8 off at a = 0.17
 HIGHS_OPTIONS: dict[str, Any] = {"primal_feasibility_tolerance": 1e-9}
+#: HiGHS's simplex strategies: its default choice (the dual simplex here), and the
+#: primal simplex, run once from scratch where an LP ends without an optimal status
+DEFAULT_SIMPLEX_STRATEGY = 1
+RETRY_SIMPLEX_STRATEGY = 4
 #: trust region of the LPs that start from a coarse solution: a <= (1 + box) a_ref,
 #: box doubled after each full step (no lower bound: a = b = 0 stays feasible)
 TRUST_BOX = 0.25
@@ -267,10 +277,10 @@ def _density_cdf(path: Any, ua: float, ub: float) -> tuple[np.ndarray, np.ndarra
 
 
 def _place(path: Any, ua: float, ub: float, count: int, rest: tuple[float, float],
-           corners: bool = False) -> np.ndarray:
+           corners: bool = False, ratio: float = GRADING_RATIO) -> np.ndarray:
     """``count`` stations (about; knots are added): rest intervals of the given lengths,
-    intervals growing by ``GRADING_RATIO`` away from them up to the spacing of the
-    density, the density in between, and every knot."""
+    intervals growing by ``ratio`` away from them up to the spacing of the density, the
+    density in between, and every knot."""
     knots = _knots(path, ua, ub)
     x, cdf = _density_cdf(path, ua, ub)
     span = ub - ua
@@ -288,7 +298,7 @@ def _place(path: Any, ua: float, ub: float, count: int, rest: tuple[float, float
             dist = out[-1]
             pos = ua + dist if side == 0 else ub - dist
             j = int(np.clip(np.searchsorted(inner, pos) - 1, 0, spacing.size - 1))
-            step = min((GRADING_RATIO - 1.0) * dist, spacing[j])
+            step = min((ratio - 1.0) * dist, spacing[j])
             if step >= spacing[j]:
                 break
             out.append(dist + step)
@@ -804,6 +814,18 @@ class _LP:
         self.h.run()
         self.runs += 1
         status = self.h.getModelStatus()
+        if status != highspy.HighsModelStatus.kOptimal:
+            # the dual simplex can stop without a status on a badly scaled LP (a helix
+            # with 300 graded stations at a rest interval of 1e-6: 'unknown', from a
+            # warm or a cold start alike); the primal simplex from scratch, once
+            self.h.clearSolver()
+            self.h.setOptionValue("simplex_strategy", RETRY_SIMPLEX_STRATEGY)
+            try:
+                self.h.run()
+            finally:
+                self.h.setOptionValue("simplex_strategy", DEFAULT_SIMPLEX_STRATEGY)
+            self.runs += 1
+            status = self.h.getModelStatus()
         self.status = self.h.modelStatusToString(status).lower()
         if status != highspy.HighsModelStatus.kOptimal:
             raise InfeasibleError(
@@ -956,7 +978,8 @@ def optimize_span(path: Any, limits: Any, u_a: float = 0.0, u_b: float = 1.0, *,
         count = DEFAULT_STATIONS if stations is None else int(stations)
         # coarse level: placement of the fine rest intervals and the first reference
         rest = _rest_estimate(path, limits, ua, ub)
-        uc = _place(path, ua, ub, min(COARSE_STATIONS, count), rest, corners)
+        uc = _place(path, ua, ub, min(COARSE_STATIONS, count), rest, corners,
+                    COARSE_GRADING_RATIO)
         mc = _Model(path, limits, uc)
         ac, bc, _, lpc = _iterate(mc, _rough(mc), max(tol, COARSE_TOL), max_iter)
         total += lpc.count
