@@ -15,7 +15,8 @@ its reason), and every plan must
 
 The default run draws a small seeded sample (seconds per plan: FP_CJ under its CPU
 budget, then the optimizer). ``FEEDPLAN_LARGE=1`` draws 2,000 problems
-(``FEEDPLAN_LARGE_N`` to change it), records every failed property and refusal and goes
+(``FEEDPLAN_LARGE_N`` to change it; ``FEEDPLAN_SHARE=k/m`` plans every m-th from the
+k-th, for m processes side by side), records every failed property and refusal and goes
 on, fails at the end if there was any, and writes the counts (plans, InfeasibleError by
 reason, constructions, worst peak ratio, planning CPU time, per path kind) to
 ``out/properties-default-stats{FEEDPLAN_STATS_TAG}.json``, every 20 problems as it goes.
@@ -55,6 +56,11 @@ LARGE = os.environ.get("FEEDPLAN_LARGE") == "1"
 
 #: problems drawn, default run / large profile
 N_MAIN = int(os.environ.get("FEEDPLAN_LARGE_N", "2000")) if LARGE else 6
+#: FEEDPLAN_SHARE="k/m": plan only the k-th of every m problems drawn (0 <= k < m), so
+#: that m processes side by side (each with its own FEEDPLAN_STATS_TAG) plan the same
+#: derandomized sequence once between them
+SHARE = tuple(int(x) for x in os.environ.get("FEEDPLAN_SHARE", "0/1").split("/"))
+_DRAWN = [0]
 
 SETTINGS = settings(max_examples=N_MAIN, deadline=None, derandomize=True, database=None,
                     # no shrinking: a plan takes seconds; a failing example is recorded
@@ -217,6 +223,9 @@ def test_verify_default_tolerance_is_the_issues():
 @SETTINGS
 @given(problems(with_jerk=True))
 def test_default_plans_and_verifies(prob):
+    _DRAWN[0] += 1
+    if (_DRAWN[0] - 1) % SHARE[1] != SHARE[0]:
+        return  # another process's share
     spec, lspec = prob
     plan, reason, _ = default_plan(spec, lspec)
     with _collect(prob):
