@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
@@ -38,12 +39,7 @@ def solve_monotone(
     hi = np.broadcast_to(np.asarray(hi, dtype=float), target.shape)
     flo = f(lo) - target
     fhi = f(hi) - target
-    increasing = fhi >= flo
-    with np.errstate(divide="ignore", invalid="ignore"):
-        frac = np.where(fhi != flo, -flo / (fhi - flo), 0.5)
-    frac[np.isnan(frac)] = 0.5  # (+-inf are clipped to the bracket's ends below)
-    x = lo + (hi - lo) * np.clip(frac, 0.0, 1.0)
-    x = np.where(flo == 0, lo, np.where(fhi == 0, hi, x))
+    increasing, x = first_iterate(flo, fhi, lo, hi)
     # the open elements are worked on compacted (xi, loi, ...; idx their places in x,
     # None while every element is open): converged ones leave when they converge
     open_ = (flo != 0) & (fhi != 0)
@@ -60,23 +56,8 @@ def solve_monotone(
         for _ in range(maxiter):
             if xi.size == 0:
                 break
-            fx = f(xi) - ti
-            zero = fx == 0
-            below = (fx < 0) == inc  # the root lies above xi (fx = 0 ends below)
-            loi = np.where(below, xi, loi)
-            hii = np.where(below, hii, xi)
-            xn = xi - fx / df(xi)
             tol = xtol if unit else xtol * np.maximum(1.0, np.abs(xi))
-            # a step that leaves the bracket (or is not finite: NaN compares false)
-            # bisects, and so does a step farther than tol onto the bracket's other end:
-            # where round-off blurs f, Newton can jump to and fro between two iterates a
-            # few ulps apart that are then the bracket's ends
-            stuck = ((xn == loi) | (xn == hii)) & (np.abs(xn - xi) > tol)
-            xn = np.where((xn >= loi) & (xn <= hii) & ~stuck, xn, 0.5 * (loi + hii))
-            if zero.any():
-                xn = np.where(zero, xi, xn)
-            # (an element with fx = 0 has xn = xi: done by the first test)
-            done = (np.abs(xn - xi) <= tol) | (hii - loi <= tol)
+            xn, loi, hii, done = newton_step(xi, f(xi) - ti, df(xi), loi, hii, inc, tol)
             if done.any():
                 if idx is None:
                     idx = np.arange(x.size)
@@ -91,6 +72,43 @@ def solve_monotone(
             return xi
         x[idx] = xi
     return x
+
+
+def first_iterate(flo: np.ndarray, fhi: np.ndarray, lo: np.ndarray, hi: np.ndarray
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    """(increasing, first iterate) of the safeguarded Newton iteration from the residuals
+    ``flo``, ``fhi`` at the brackets' ends: the secant's root, clipped to the bracket (an
+    end where its residual is zero)."""
+    increasing = fhi >= flo
+    with np.errstate(divide="ignore", invalid="ignore"):
+        frac = np.where(fhi != flo, -flo / (fhi - flo), 0.5)
+    frac[np.isnan(frac)] = 0.5  # (+-inf are clipped to the bracket's ends below)
+    x = lo + (hi - lo) * np.clip(frac, 0.0, 1.0)
+    return increasing, np.where(flo == 0, lo, np.where(fhi == 0, hi, x))
+
+
+def newton_step(xi: np.ndarray, fx: np.ndarray, dfx: np.ndarray, loi: np.ndarray,
+                hii: np.ndarray, inc: np.ndarray, tol: Any
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """One safeguarded Newton step of the open elements: (next iterate, new bracket ends,
+    converged), from the residual ``fx`` and derivative ``dfx`` at ``xi`` (call it under
+    ``np.errstate(divide="ignore", invalid="ignore")``)."""
+    zero = fx == 0
+    below = (fx < 0) == inc  # the root lies above xi (fx = 0 ends below)
+    loi = np.where(below, xi, loi)
+    hii = np.where(below, hii, xi)
+    xn = xi - fx / dfx
+    # a step that leaves the bracket (or is not finite: NaN compares false) bisects, and
+    # so does a step farther than tol onto the bracket's other end: where round-off
+    # blurs f, Newton can jump to and fro between two iterates a few ulps apart that are
+    # then the bracket's ends
+    stuck = ((xn == loi) | (xn == hii)) & (np.abs(xn - xi) > tol)
+    xn = np.where((xn >= loi) & (xn <= hii) & ~stuck, xn, 0.5 * (loi + hii))
+    if zero.any():
+        xn = np.where(zero, xi, xn)
+    # (an element with fx = 0 has xn = xi: done by the first test)
+    done = (np.abs(xn - xi) <= tol) | (hii - loi <= tol)
+    return xn, loi, hii, done
 
 
 def _solve_scalar(f, df, target: float, lo: float, hi: float, xtol: float, maxiter: int) -> float:

@@ -17,6 +17,8 @@ from collections.abc import Callable
 
 import numpy as np
 
+from .._roots import first_iterate, newton_step
+
 #: f(x, at): the functions of the elements ``at`` (positions in the problem's arrays,
 #: shape (m,), m >= 2) at x (shape (m,)), one array call
 ArrayForm = Callable[[np.ndarray, np.ndarray], np.ndarray]
@@ -78,12 +80,7 @@ def solve_monotone_grouped(
     at = np.arange(n)
     flo = f(lo, at) - target
     fhi = f(hi, at) - target
-    increasing = fhi >= flo
-    with np.errstate(divide="ignore", invalid="ignore"):
-        frac = np.where(fhi != flo, -flo / (fhi - flo), 0.5)
-    frac[np.isnan(frac)] = 0.5
-    x = lo + (hi - lo) * np.clip(frac, 0.0, 1.0)
-    x = np.where(flo == 0, lo, np.where(fhi == 0, hi, x))
+    increasing, x = first_iterate(flo, fhi, lo, hi)
     # solve_monotone's tolerance: xtol where the group's brackets lie inside [-1, 1]
     in_unit = (np.abs(lo) <= 1.0) & (np.abs(hi) <= 1.0)
     unit = np.ones(int(group.max()) + 1 if n else 0, dtype=bool)
@@ -98,18 +95,10 @@ def solve_monotone_grouped(
                 break
             # a group's last open element is evaluated alone, as in its own solve
             alone = np.bincount(gi)[gi] == 1
-            fx = _values(f, f_alone, xi, idx, alone) - ti
-            zero = fx == 0
-            below = (fx < 0) == inc
-            loi = np.where(below, xi, loi)
-            hii = np.where(below, hii, xi)
-            xn = xi - fx / _values(df, df_alone, xi, idx, alone)
             tol = np.where(ui, xtol, xtol * np.maximum(1.0, np.abs(xi)))
-            stuck = ((xn == loi) | (xn == hii)) & (np.abs(xn - xi) > tol)
-            xn = np.where((xn >= loi) & (xn <= hii) & ~stuck, xn, 0.5 * (loi + hii))
-            if zero.any():
-                xn = np.where(zero, xi, xn)
-            done = (np.abs(xn - xi) <= tol) | (hii - loi <= tol)
+            xn, loi, hii, done = newton_step(
+                xi, _values(f, f_alone, xi, idx, alone) - ti,
+                _values(df, df_alone, xi, idx, alone), loi, hii, inc, tol)
             if done.any():
                 x[idx[done]] = xn[done]
                 keep = ~done
