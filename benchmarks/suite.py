@@ -55,23 +55,28 @@ def suite() -> list[tuple[str, feedplan.Path, Limits]]:
 
 
 
-#: collocation optimum T* [s] and its error estimate per suite case, by name
-#: (REPORT.md of 2026-12-15, FP_CJ table, "T* collocation"; run_all.py recomputes it)
+#: collocation optimum T* [s] and its error estimate per suite case, by name. Seven were
+#: solved again on 2026-12-24 on finer grids (``collocation_optimum(path, limits, grids=
+#: (200, 400, 800))``, the Bezier S-curve (200, 400, 800, 1600); Richardson): they moved
+#: by up to 1.9e-4 s from the N = 100/200/400 values of REPORT.md of 2026-12-15, within
+#: those values' error estimates, and their own estimates are 1.4e-5 ... 3.1e-4 s. The
+#: rose petal, both lissajous curves and the 3-axis B-spline keep the 2026-12-15 values.
+#: (run_all.py recomputes T* on N = 100/200/400.)
 T_STAR_RECORDED: dict[str, tuple[float, float]] = {
     "Example 1 (10u, 10u^2); V=80, A=800, J=1e4":
-        (0.368089, 0.0002),
+        (0.368087, 0.00012),
     "Example 2 (10u, 100(3u^3-4u^2+u)); V=100, A=800, J=1e4":
-        (1.083679, 0.0004),
+        (1.083490, 0.00031),
     "half circle R=20; V=150, A=(800,500), J=2e4":
-        (0.826787, 8e-05),
+        (0.826830, 1.4e-05),
     "helix R=10, 2 turns; V=100, A=(1000,1000,50), J=(2e4,2e4,1e3)":
-        (1.469932, 4e-05),
+        (1.469808, 8.6e-05),
     "cubic B-spline, 7 control points; V=60, A=500, J=1e4":
-        (1.54056, 0.0003),
+        (1.540700, 3.3e-05),
     "ellipse arc 30 x 10; V=60, A=500, J=1e4":
-        (1.288907, 0.0002),
+        (1.288923, 8.3e-05),
     "cubic Bezier S-curve; V=50, A=500, J=1e4":
-        (0.515239, 0.0004),
+        (0.515342, 7.3e-05),
     "rose petal r = 20 cos 2θ; V=80, A=800, J=2e4":
         (0.756004, 0.0001),
     "lissajous (20 sin 3πu, 15 sin 2πu); V=100, A=1000, J=2e4":
