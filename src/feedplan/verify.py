@@ -95,6 +95,7 @@ and are refused (``InvalidInputError``).
 
 from __future__ import annotations
 
+import functools
 import warnings
 from dataclasses import dataclass, field
 from typing import Any
@@ -288,7 +289,16 @@ class Verification:
 
 # --------------------------------------------------------------------------- helpers
 def _fd_weights(offsets: np.ndarray, order: int) -> np.ndarray:
-    """Weights w with sum w_i f(offset_i) ~ f^(order)(0) (exact for degree < len)."""
+    """Weights w with sum w_i f(offset_i) ~ f^(order)(0) (exact for degree < len).
+
+    Cached by the offsets' values (the rest checks of a program's stops share two
+    stencils; solved again at every stop they were an eighth of verify's time on
+    pcb2gcode's 5,880 stops)."""
+    return _fd_weights_of(tuple(float(o) for o in offsets), order).copy()
+
+
+@functools.lru_cache(maxsize=64)
+def _fd_weights_of(offsets: tuple[float, ...], order: int) -> np.ndarray:
     n = len(offsets)
     V = np.vander(offsets, n, increasing=True).T  # V[p, i] = offset_i^p
     rhs = np.zeros(n)
