@@ -291,3 +291,25 @@ def test_coarse_sampling_warns_and_two_samples_are_refused():
         warnings.simplefilter("error")
         verify(sample(plan, 0.03))  # a tenth or less: no warning
         verify(plan)
+
+
+@pytest.mark.xfail(strict=True, reason="known finding (2026-12-24): at a period 1000x below "
+                   "its default, verify's round-off model is too small for a jerk bound of "
+                   "1e6 mm/s^3; the plan's closed-form jerk is at the bound exactly")
+def test_known_finding_fine_grid_jerk_false_alarm():
+    # the default method's large profile (problem 1,5xx of 2,000): FP_CJ's plan of a short
+    # planar arc in 3 axes with J_y = 1e6 mm/s^3. Its closed-form y jerk is J_y on the
+    # first segment (1.4 ms) and never above it (at_time on 200,001 points: ratio 1.0);
+    # verify at the period the property test falls back to (T / 20,000 = 2e-5 s) reports
+    # 1.00083 at t = 1.35 ms, next to the first switch
+    import feedplan as fp
+
+    path = fp.Helix([1.0, 2.0, -1.0], 4.42708960890171, 0.0, -0.148672854959412, 0.0)
+    lim = Limits(vmax=17.509216293182824,
+                 amax=(26735.57992648588, 2814.692821152017, 34462.90734561354),
+                 jmax=(1000.0, 999999.9999999979, 999999.9999999979))
+    plan = fp.plan(path, lim)
+    t = np.linspace(0.0, 0.01, 20_001)
+    assert np.max(np.abs(plan.at_time(t).jerk) / np.array(lim.jerk(3))) <= 1 + 1e-12
+    ends = min(plan.segments[0].duration, plan.segments[-1].duration)
+    assert verify(plan, period=min(plan.total_time / 20_000, ends / 8), rtol=1e-6).ok
