@@ -121,38 +121,32 @@ class _Circular(_ConstantSpeed):
     # one axis (the planner's root solves): column k of _evaluate, the same roundings
     # (only the trig function that axis needs)
     def _evaluate_axes(self, u: np.ndarray, order: int, side: str, k: int) -> np.ndarray:
+        out = self._axis_value(u, order, k)
+        if isinstance(out, np.ndarray) and out.shape == u.shape:
+            return out
+        return np.full(u.shape, out, dtype=np.result_type(u, float))  # (a constant)
+
+    # one point (the planner's root solves and margins): the same arithmetic on floats,
+    # numpy's cos and sin called on a float (the ufunc's own loop: the array's roundings)
+    def _evaluate_axis(self, u: float, order: int, side: str, k: int) -> float:
+        return float(self._axis_value(u, order, k))
+
+    def _axis_value(self, u: Any, order: int, k: int) -> Any:
+        """Axis ``k`` of the ``order``-th derivative at ``u`` (an array or a float; a
+        float where the axis's value is a constant)."""
         i, j = self._axes[0], self._axes[1]
         if k == i or k == j:
             th = self._a0 + self._dth * u
             f = self._R * self._dth**order
             # rot[order] = (cos, sin) rotated by order quarter turns: its entry for k
             second = int(k == j)
-            trig = _TRIG[second ^ (order % 2)]
-            out = f * (-trig(th)) if _ROT_NEGATED[second][order] else f * trig(th)
-        elif len(self._axes) == 3 and k == self._axes[2]:
-            rate = self._rise if order == 1 else 0.0
-            out = (self._rise * u if order == 0 else
-                   np.full(u.shape, rate, dtype=np.result_type(u, float)))
-        else:
-            out = np.zeros(u.shape, dtype=np.result_type(u, float))
-        return out + self._c[k] if order == 0 else out
-
-    # one point (the planner's root solves and margins): the same arithmetic on floats,
-    # numpy's cos and sin called on a float (the ufunc's own loop: the array's roundings)
-    def _evaluate_axis(self, u: float, order: int, side: str, k: int) -> float:
-        i, j = self._axes[0], self._axes[1]
-        out: float
-        if k == i or k == j:
-            th = self._a0 + self._dth * u
-            f = self._R * self._dth**order
-            second = int(k == j)
-            t = float(_TRIG[second ^ (order % 2)](th))
+            t = _TRIG[second ^ (order % 2)](th)
             out = f * -t if _ROT_NEGATED[second][order] else f * t
         elif len(self._axes) == 3 and k == self._axes[2]:
             out = self._rise * u if order == 0 else (self._rise if order == 1 else 0.0)
         else:
             out = 0.0
-        return float(out + self._c[k]) if order == 0 else float(out)
+        return out + self._c[k] if order == 0 else out
 
     def _derivatives_at(self, u: float, side: str) -> list[list[float]]:
         th = self._a0 + self._dth * u
