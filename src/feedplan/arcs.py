@@ -42,6 +42,20 @@ class State:
         return (self.u, self.s, self.w)
 
 
+def stored_at_boundaries(tt: np.ndarray, u: np.ndarray, s: np.ndarray, w: np.ndarray,
+                         boundaries: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """u, s, w with the stored boundary states where ``tt`` is a boundary time (avoids
+    0/0 where s = 0). ``boundaries``: (time, u, s, w) of the start, then of the end
+    (floats, or arrays of tt's shape); at a time equal to both, the end's."""
+    for tb, bu, bs, bw in boundaries:
+        m = tt == tb
+        if m.any():
+            u = np.where(m, bu, u)
+            s = np.where(m, bs, s)
+            w = np.where(m, bw, w)
+    return u, s, w
+
+
 @dataclass(eq=False)
 class Segment:
     """Base of every plan segment: ranges, control label, boundary states.
@@ -73,13 +87,8 @@ class Segment:
         """(u, s, w, z) at absolute times ``t`` in [t_start, t_end] (vectorized)."""
         tt = np.clip(np.atleast_1d(np.asarray(t, dtype=float)), self.t_start, self.t_end)
         u, s, w, z = self._state(tt - self.t_start)
-        # exact boundary states where stored (avoids 0/0 where s = 0)
-        for tb, st in ((self.t_start, self.start), (self.t_end, self.end)):
-            m = tt == tb
-            if m.any():
-                u = np.where(m, st.u, u)
-                s = np.where(m, st.s, s)
-                w = np.where(m, st.w, w)
+        u, s, w = stored_at_boundaries(tt, u, s, w, ((self.t_start, *self.start.as_tuple()),
+                                                     (self.t_end, *self.end.as_tuple())))
         return u, s, w, z
 
     def time_at(self, u: Any) -> np.ndarray:

@@ -15,8 +15,8 @@ from collections.abc import Iterator
 
 import numpy as np
 
-from ..arcs import Segment
-from .forms import BatchForm
+from ..arcs import Segment, stored_at_boundaries
+from .forms import BATCH_FORMS, BatchForm
 
 
 def runs(idx: np.ndarray) -> Iterator[tuple[int, slice | np.ndarray]]:
@@ -43,7 +43,6 @@ class SegmentTable:
 
     def __init__(self, segments: list[Segment]) -> None:
         from . import axis, closed  # noqa: F401  (the built-in classes' forms register)
-        from .forms import BATCH_FORMS
 
         self.segments = segments
         n = len(segments)
@@ -106,13 +105,8 @@ class SegmentTable:
         t0 = self.t_start[seg]
         tt = np.clip(t, t0, self.t_end[seg])
         u, s, w, z = form.state(rows, tt - t0)
-        # exact boundary states where stored (avoids 0/0 where s = 0), start then end
-        for edge, st in ((t0, self.start[seg]), (self.t_end[seg], self.end[seg])):
-            m = tt == edge
-            if m.any():
-                u = np.where(m, st[:, 0], u)
-                s = np.where(m, st[:, 1], s)
-                w = np.where(m, st[:, 2], w)
+        u, s, w = stored_at_boundaries(tt, u, s, w, ((t0, *self.start[seg].T),
+                                                     (self.t_end[seg], *self.end[seg].T)))
         return np.stack([u, s, w, z])
 
     def time_at(self, idx: np.ndarray, u: np.ndarray) -> np.ndarray:
