@@ -12,8 +12,8 @@ def solve_monotone(
     f: Callable[[np.ndarray], np.ndarray],
     df: Callable[[np.ndarray], np.ndarray],
     target: np.ndarray,
-    lo: np.ndarray,
-    hi: np.ndarray,
+    lo: np.ndarray | float,
+    hi: np.ndarray | float,
     *,
     xtol: float = 1e-15,
     maxiter: int = 100,
@@ -29,7 +29,7 @@ def solve_monotone(
     f, df : callables
         Vectorized function and derivative.
     target, lo, hi : ndarray, shape (n,)
-        Right-hand sides and brackets (lo <= hi).
+        Right-hand sides and brackets (lo <= hi); a float bracket end is broadcast.
     """
     target = np.atleast_1d(np.asarray(target, dtype=float))
     if target.size == 1:

@@ -241,7 +241,7 @@ class AxisMotionArc(Segment):
         axis velocity v_e and acceleration a_e at tau_e."""
         return dtau * (v_e + dtau * (a_e / 2 + dtau * self.j / 6))
 
-    def _near_passage(self, u: np.ndarray, tau: np.ndarray | None, want: str) -> np.ndarray:
+    def _near_passage(self, u: np.ndarray, tau: np.ndarray, want: str) -> np.ndarray:
         """Refine u (want='u', from tau) or tau (want='tau', from u) near a passage end."""
         out = (u if want == "u" else tau).copy()
         span = abs(self.u_end - self.u_start)
@@ -259,19 +259,32 @@ class AxisMotionArc(Segment):
                 d_other = u_other - u_e
                 lo = np.full(target.shape, min(0.0, d_other))
                 hi = np.full(target.shape, max(0.0, d_other))
-                du = solve_monotone(lambda d, u_e=u_e: self._x_minus(u_e, d),
-                                    lambda d, u_e=u_e: self.path._evaluate(
-                                        np.clip(u_e + d, lo_u, hi_u), 1, "right")[:, self.axis],
-                                    np.atleast_1d(target), lo, hi, xtol=1e-17)
+
+                def x_minus(d: np.ndarray, u_e: float = u_e) -> np.ndarray:
+                    return self._x_minus(u_e, d)
+
+                def x_slope(d: np.ndarray, u_e: float = u_e) -> np.ndarray:
+                    return self.path._evaluate(
+                        np.clip(u_e + d, lo_u, hi_u), 1, "right")[:, self.axis]
+
+                du = solve_monotone(x_minus, x_slope, np.atleast_1d(target), lo, hi,
+                                    xtol=1e-17)
                 out[near] = u_e + du
             else:
                 target = self._x_minus(u_e, u[near] - u_e)
                 t_other = (0.0 if tau_e > 0 else self.duration) - tau_e  # to the other end
                 lo = np.full(target.shape, min(0.0, t_other))
                 hi = np.full(target.shape, max(0.0, t_other))
-                dt = solve_monotone(lambda d, v_e=v_e, a_e=a_e: self._tau_minus(v_e, a_e, d),
-                                    lambda d, tau_e=tau_e: self.axis_motion(tau_e + d)[1],
-                                    np.atleast_1d(target), lo, hi, xtol=1e-17)
+
+                def tau_minus(d: np.ndarray, v_e: float = v_e, a_e: float = a_e
+                              ) -> np.ndarray:
+                    return self._tau_minus(v_e, a_e, d)
+
+                def tau_slope(d: np.ndarray, tau_e: float = tau_e) -> np.ndarray:
+                    return self.axis_motion(tau_e + d)[1]
+
+                dt = solve_monotone(tau_minus, tau_slope, np.atleast_1d(target), lo, hi,
+                                    xtol=1e-17)
                 out[near] = tau_e + dt
         return out
 
