@@ -21,7 +21,8 @@ together they are one upper bound on u-dot^2 along u (a velocity limit curve):
 
 from __future__ import annotations
 
-from typing import Any
+from collections.abc import Sequence
+from typing import Any, Protocol, TypeGuard
 
 import numpy as np
 
@@ -110,7 +111,16 @@ def joint_feed_caps(path: Any, u: Any) -> np.ndarray:
     return np.minimum(piece_feed_caps(path, u, "left"), piece_feed_caps(path, u, "right"))
 
 
-def has_piece_caps(path: Any) -> bool:
+class PieceCapped(Protocol):
+    """A path of pieces with a feed cap per piece (a Composite, a span view of one)."""
+
+    @property
+    def feed_cap(self) -> Sequence[float | None]: ...
+
+    def piece_index(self, u: Any, side: str = "right") -> np.ndarray: ...
+
+
+def has_piece_caps(path: Any) -> TypeGuard[PieceCapped]:
     """Whether ``path`` carries a per-piece feed cap (a ``feed_cap`` entry not None)."""
     caps = getattr(path, "feed_cap", None)
     return caps is not None and hasattr(path, "piece_index") and any(

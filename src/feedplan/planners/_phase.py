@@ -106,8 +106,8 @@ class SpanModel:
         # minimum, and no zero: 1,700 minimizations on one span of a G64 chain)
         touch = ((inner <= a[:-2]) & (inner <= a[2:]) & (inner < 1e-3 * self.sigma_max)
                  & ((inner < a[:-2]) | (inner < a[2:])) & ~inside[1:-1])
-        for i in (np.nonzero(touch)[0] + 1).tolist():
-            res = optimize.minimize_scalar(lambda u: abs(f(u)), bounds=(grid[i - 1], grid[i + 1]),
+        for m in (np.nonzero(touch)[0] + 1).tolist():  # m: the minimum's grid index
+            res = optimize.minimize_scalar(lambda u: abs(f(u)), bounds=(grid[m - 1], grid[m + 1]),
                                            method="bounded", options={"xatol": 1e-14})
             if abs(res.fun) < self.eps_slope:
                 roots.append(float(res.x))
@@ -212,4 +212,5 @@ class SpanModel:
 
     def z_speed_arc(self, u: float) -> float:
         """The z that keeps the feed at V at u (on ITR3)."""
+        assert self.V is not None  # the speed arc exists only under a feed bound
         return float(speed_arc_state(self.path, self.V, np.array([u]))[2][0])

@@ -153,6 +153,7 @@ def plan_span(path: Path, limits: Limits, u_a: float, u_b: float,
         # only the feed caps vary: FP_CJ under the slowest of them is a valid plan
         slow = constant_feed_limits(path, limits, u_a, u_b, slowest_feed=True)
         cj_res, why = _run_cj(path, limits, slow, u_a, u_b, cj_opts)
+        assert cj_error is not None  # a refusal of FP_CJ sets its reason
         cj_error += (f"; under the slowest F it failed too: {why}" if why else
                      "; planned under the span's slowest F (the optimizer failed)")
     t_cj = None if cj_res is None else float(cj_res[0][-1].t_end - cj_res[0][0].t_start)

@@ -319,7 +319,7 @@ class _Span:
         """Roots of x_k'(u) inside the span, per axis (sign change, then Newton)."""
         d1 = self.path._derivatives(g, "right")[1]
         d1[-1] = self.path._derivatives(g[-1:], "left")[1][0]
-        out = []
+        out: list[np.ndarray] = []
         for k in range(self.dim):
             v = d1[:, k]
             roots = list(g[v == 0.0])
@@ -348,10 +348,10 @@ class _Span:
                         break
                 roots.append(r)
             # an axis constant on the whole span has no zero-inertia point
-            r = np.array(sorted(roots))
+            zk = np.array(sorted(roots))
             if np.all(np.abs(v) == 0.0):
-                r = np.empty(0)
-            out.append(r)
+                zk = np.empty(0)
+            out.append(zk)
         return out
 
     def _vlc(self, D: np.ndarray) -> dict[str, np.ndarray]:
@@ -566,7 +566,7 @@ class _Span:
         z = self.zeros[k]
         return bool(z.size) and bool(np.min(np.abs(z - u)) <= 10 * U_TOL)
 
-    def _arc_event1(self, arc: _Arc, D: np.ndarray, u: float, col: int,
+    def _arc_event1(self, arc: _Arc, D: np.ndarray, u: float, col: int | np.integer,
                     exact: bool) -> float:
         """Column ``col`` of :meth:`_arc_events` at one u, in plain floats."""
         k, a = arc.axis, arc.a
@@ -869,7 +869,7 @@ def _next_arc(P: _Span, u: float, s: float, d: int, stop: float) -> tuple[_Arc, 
     cols = np.nonzero(e[j] < 0)[0]
     best_u, best_c = hi, int(cols[0])
     for c in cols:
-        def f(x: float, c: int = c, exact: bool = True) -> float:
+        def f(x: float, c: int | np.integer = c, exact: bool = True) -> float:
             sd = side_hi if x == hi else into
             return P._arc_event1(arc, P._d1(x, sd), x, c, exact)
 

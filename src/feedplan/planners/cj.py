@@ -201,6 +201,7 @@ def _s_at_u(arc: Segment, u: np.ndarray) -> np.ndarray:
         return arc.feed / arc.path.speed(u)
     if isinstance(arc, ConstantSpeedArc):
         return np.full(np.shape(u), arc.speed)
+    assert isinstance(arc, AxisMotionArc)  # the planner's arcs are of these three kinds
     tau = arc.time_at(u) - arc.t_start
     _, v, _ = arc.axis_motion(tau)
     x1 = arc.path.evaluate(u, 1)[:, arc.axis]
@@ -232,6 +233,7 @@ def _label(model: SpanModel, c: Control) -> str:
     if c.kind == "V":
         return "V"
     kind = "J" if c.kind == "C" else c.kind  # a constant-speed arc is a jerk arc
+    assert c.axis is not None  # every control but the feed's holds an axis
     return f"{'+' if c.sign > 0 else '-'}{kind}{axis_name(c.axis)}"
 
 
@@ -261,7 +263,9 @@ def _poly_roots(coeffs: list[float]) -> np.ndarray:
 def build_arc(model: SpanModel, c: Control, st: State, t0: float):
     """The arc of control ``c`` from state ``st``; returns (arc, tau_max, reason)."""
     path = model.path
+    arc: Segment
     if c.kind == "V":
+        assert model.V is not None  # a feed control is chosen only under a feed bound
         u_stop, why = model.next_stop(st.u, None)
         L0 = float(path.arc_length_at(st.u))
         L1 = float(path.arc_length_at(u_stop))
@@ -269,6 +273,7 @@ def build_arc(model: SpanModel, c: Control, st: State, t0: float):
         arc = SpeedArc(path, "V", t0, t0 + tau, st.u, u_stop, st, st, feed=model.V)
         return arc, tau, why
     if c.kind == "C":  # on the constant-speed jerk arc (see CSJ_LABEL): to the next break
+        assert c.axis is not None  # a constant-speed arc is a jerk arc of one axis
         speed = float(model.csj_speed(path.evaluate(np.array([st.u]), 3))[0])
         u_stop, why = model.next_stop(st.u, None)
         tau = max((u_stop - st.u) / speed, 0.0)
@@ -277,6 +282,7 @@ def build_arc(model: SpanModel, c: Control, st: State, t0: float):
                                speed=speed, axis=c.axis)
         return arc, tau, why
     k = c.axis
+    assert k is not None  # every control but the feed's holds an axis
     d = path.derivatives(st.u)
     x0, x1, x2 = float(d[0][k]), float(d[1][k]), float(d[2][k])
     v0 = x1 * st.s
@@ -284,6 +290,7 @@ def build_arc(model: SpanModel, c: Control, st: State, t0: float):
     if c.kind == "J":
         j = c.sign * float(model.J[k])
     else:
+        assert model.A is not None  # an acceleration control is chosen only under its bound
         j, a0 = 0.0, c.sign * float(model.A[k])
     u_stop, why = model.next_stop(st.u, k)
     x_stop = float(path.evaluate(u_stop, 0, "left")[k])
@@ -337,6 +344,7 @@ def cut(arc: Segment, tau_lo: float, tau_hi: float) -> Segment:
     if isinstance(arc, ConstantSpeedArc):
         return ConstantSpeedArc(arc.path, arc.control, t0, t1, st_lo.u, st_hi.u, st_lo,
                                 st_hi, speed=arc.speed, axis=arc.axis)
+    assert isinstance(arc, SpeedArc)  # the planner's arcs are of these three kinds
     return SpeedArc(arc.path, arc.control, t0, t1, st_lo.u, st_hi.u, st_lo, st_hi,
                     feed=arc.feed)
 
@@ -529,21 +537,24 @@ def scan(model: SpanModel, arc: Segment, tau_max: float, why: str, c: Control, m
     bad[0] = False
     bad[0, sw.shape[1]:] = allm[0, sw.shape[1]:] < -1e-8
     # candidate cells: a sign change, or a near-zero local minimum between grid points
-    cands: list[tuple[int, int, float]] = []  # (cell end index, column, left bound)
+    # (cell end index, column, left bound, None) for a sign change; (-1, column, left
+    # bound, the minimum's time) for a near-zero minimum between grid points
+    cands: list[tuple[int, int, float, float | None]] = []
     rows = np.nonzero(bad.any(axis=1))[0]
     last = rows[0] if len(rows) else len(tau) - 1
     if len(rows):
-        cands += [(last, int(col), tau[last - 1]) for col in np.nonzero(bad[last])[0]]
+        cands += [(last, int(col), tau[last - 1], None) for col in np.nonzero(bad[last])[0]]
     if bad[0].any():
         col = int(np.argmax(bad[0]))
         return _event_of(model, vlabels, sw.shape[1], col, 0.0)
     inner = allm[1:last]
     if not len(rows):
         # a minimum right at the end of the arc (the next arc starts past it)
-        for col in np.nonzero((allm[-1] < allm[-2]) & (allm[-1] < 0.05))[0]:
-            res = _minimize(lambda t, col=col: f(t, col), tau[-2], tau[-1], 1e-15 * tau_max)
+        for end_col in np.nonzero((allm[-1] < allm[-2]) & (allm[-1] < 0.05))[0]:
+            res = _minimize(lambda t, col=end_col: f(t, col), tau[-2], tau[-1],
+                            1e-15 * tau_max)
             if res.fun < 0:
-                cands.append((-1, int(col), tau[-2], float(res.x)))
+                cands.append((-1, int(end_col), tau[-2], float(res.x)))
     if len(inner) >= 1:
         left, mid = allm[0:last - 1], inner
         right = allm[2:last + 1]
@@ -569,8 +580,8 @@ def scan(model: SpanModel, arc: Segment, tau_max: float, why: str, c: Control, m
                 or Event(why, tau_max, value=low))
     best: tuple[float, int] | None = None
     for cand in cands:
-        col, a = cand[1], cand[2]
-        b = tau[cand[0]] if cand[0] >= 0 else cand[3]
+        col, a, t_min = cand[1], cand[2], cand[3]
+        b = tau[cand[0]] if t_min is None else t_min
         fa = f(a, col)
         if fa <= 0:
             root = a
@@ -580,6 +591,7 @@ def scan(model: SpanModel, arc: Segment, tau_max: float, why: str, c: Control, m
             root = _brentq(lambda t, col=col: f(t, col), a, b, xtol=1e-15 * max(1.0, b))
         if best is None or root < best[0]:
             best = (root, col)
+    assert best is not None  # cands is not empty
     root, col = best
     k_end = int(np.searchsorted(tau, root))
     tracked = None if follow else _tracked(m_tr, tau, k_end, f_tr, departing)
@@ -670,13 +682,11 @@ def decide(model: SpanModel, st: State, mode: int, side: str = "right",
     skip = next((a for k, a in ign if k == "jerk"), None)
     acc_ig = {a for k, a in ign if k == "accel"}
     feed_ig = any(k == "feed" for k, _ in ign)
-    zlo, klo, zhi, khi = (float(x) if i % 2 == 0 else int(x)
-                          for i, x in enumerate(v[0] for v in
-                                                model.z_interval(np.array([st.u]), np.array([st.s]),
-                                                                 np.array([st.w]), side,
-                                                                 skip_hi=skip if mode < 0 else None,
-                                                                 skip_lo=skip if mode > 0
-                                                                 else None)))
+    zlo_1, klo_1, zhi_1, khi_1 = model.z_interval(np.array([st.u]), np.array([st.s]),
+                                                  np.array([st.w]), side,
+                                                  skip_hi=skip if mode < 0 else None,
+                                                  skip_lo=skip if mode > 0 else None)
+    zlo, klo, zhi, khi = float(zlo_1[0]), int(klo_1[0]), float(zhi_1[0]), int(khi_1[0])
     if not np.isfinite(zhi) and not np.isfinite(zlo):
         return "no axis can control the jerk here"
     ztol = 1e-9 * (abs(zlo) + abs(zhi) + 1.0) if np.isfinite(zlo + zhi) else 1e-9
@@ -709,13 +719,15 @@ def decide(model: SpanModel, st: State, mode: int, side: str = "right",
     zL, cL = max(lower, key=lambda p: p[0])
     if zL > zU + ztol:  # name the limit that would be crossed, as its margin is labelled
         c = cU if mode < 0 else cL
-        if c.kind == "A":
-            return f"VLS2 ({axis_name(c.axis)} acceleration)"
         if c.kind == "V":
             return "VLS3 (feed)"
+        assert c.axis is not None  # a jerk or an acceleration bound holds an axis
+        if c.kind == "A":
+            return f"VLS2 ({axis_name(c.axis)} acceleration)"
         return f"VLS1 ({axis_name(c.axis)} jerk)"
     z, c = (zU, cU) if mode > 0 else (zL, cL)
     if c.kind == "J":
+        assert c.axis is not None  # a jerk bound holds an axis
         k = c.axis
         sg = 1 if x1[k] > 0 else -1
         c = Control("J", k, mode * sg)
@@ -915,6 +927,7 @@ def _control_of(arc: Segment) -> Control:
         return Control("V")
     if isinstance(arc, ConstantSpeedArc):
         return Control("C", arc.axis, 1 if arc.control[0] == "+" else -1)
+    assert isinstance(arc, AxisMotionArc)  # the planner's arcs are of these three kinds
     kind = arc.control[1]
     return Control(kind, arc.axis, 1 if arc.control[0] == "+" else -1)
 
@@ -992,6 +1005,7 @@ def _vsc1_passage_onto(model: SpanModel, traj: list[Segment], t_anchor: float, o
             raise _Undefined("no minimal-jerk arc of the axis reaches the VSC1")
         best = idx[-1] if pick == "last" else idx[0]
         a = arcs[best]
+        assert isinstance(a, AxisMotionArc)  # idx holds axis arcs only
         roots = [r for r in _poly_roots([a.j / 2, a.a0, a.v0]) if r > 0]
         if not roots:
             raise _Undefined("the axis never turns")
@@ -1112,7 +1126,9 @@ def _touch_backoff(model, traj, out, barrier, t_anchor: float | None = None,
     return None
 
 
-def _touch_root(model, traj, out, barrier, labels, t_anchor):
+def _touch_root(model: SpanModel, traj: list[Segment], out: Outcome,
+                barrier: LandingSet | None, labels: tuple[str, ...], t_anchor: float | None
+                ) -> tuple[Any, list[str]]:
     """(touch or None, labels of the limits that made phi undefined)."""
     memo: dict[float, tuple] = {}
     seen: list[str] = []
@@ -1225,7 +1241,7 @@ def _landing_backoff(model: SpanModel, traj: list[Segment], t_anchor: float, out
         # the last local minimum of the margin to the branches along the run: the
         # landing is the run's last contact with them (it may pass above a branch
         # earlier: the branches bound nothing)
-        pts = []  # (arc index, local time) of a dense sample of the run
+        pts: list[tuple[int, float]] = []  # (arc index, local time) of a dense sample of the run
         for i, a in enumerate(arcs):
             if a.duration <= 0:
                 continue

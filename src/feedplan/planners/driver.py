@@ -551,6 +551,7 @@ def _serial(tasks: list[_Task], bar: _Progress, time_limit: float | None) -> lis
             results.append(_run_task(task))
             bar.update(1)
     except _Deadline:
+        assert time_limit is not None  # the deadline is raised under a time limit only
         raise _timeout(time_limit, len(results), len(tasks), t0) from None
     finally:
         alarm.clear()
@@ -572,6 +573,7 @@ def _pooled(tasks: list[_Task], workers: int, bar: _Progress, time_limit: float 
                     raise multiprocessing.TimeoutError
                 res = it.next(timeout=wait)
             except multiprocessing.TimeoutError:
+                assert time_limit is not None  # without a time limit the wait is unbounded
                 raise _timeout(time_limit, len(results), len(tasks), t0) from None
             results.extend(res)
             bar.update(len(chunk))
