@@ -58,6 +58,7 @@ class PieceBatch:
         self.dth = np.zeros(n)
         self.ax_a = np.zeros(n, dtype=np.intp)
         self.ax_b = np.full(n, min(1, dim - 1), dtype=np.intp)
+        i: int | np.integer  # a piece's index: from enumerate, then from np.nonzero
         for i, p in enumerate(pieces):
             if type(p) is Line:
                 self.kind[i] = 1

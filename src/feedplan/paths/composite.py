@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 
@@ -167,7 +167,7 @@ class Composite(Path):
     def piece_index(self, u: Any, side: str = "right") -> np.ndarray:
         """Index of the piece that ``u`` belongs to (vectorized; joints follow ``side``)."""
         uu = np.real(np.asarray(u)).astype(float)  # the real part (complex-step callers)
-        sd = "left" if side == "left" else "right"
+        sd: Literal["left", "right"] = "left" if side == "left" else "right"
         if uu.ndim != 1 or uu.size < 64:
             i = np.searchsorted(self._edges, uu, side=sd) - 1
             return np.minimum(np.maximum(i, 0), self.n_pieces - 1)  # (np.clip's values)
