@@ -102,7 +102,9 @@ def _bezier_points(ctrl: np.ndarray, n: int = 65) -> np.ndarray:
     u = np.linspace(0.0, 1.0, n)[:, None]
     from math import comb
 
-    return sum(comb(5, i) * u**i * (1 - u) ** (5 - i) * ctrl[i][None, :] for i in range(6))
+    pts = sum(comb(5, i) * u**i * (1 - u) ** (5 - i) * ctrl[i][None, :] for i in range(6))
+    assert isinstance(pts, np.ndarray)  # six terms: never the 0 of an empty sum
+    return pts
 
 
 def quintic_transition(p0: np.ndarray, g1a: np.ndarray, g2a: np.ndarray, p1: np.ndarray,
@@ -140,6 +142,7 @@ def quintic_transition(p0: np.ndarray, g1a: np.ndarray, g2a: np.ndarray, p1: np.
         if abs(f) <= LENGTH_FIXED_POINT_RTOL * L:
             return ctrl(L)
         if f_prev is not None and f != f_prev:
+            assert L_prev is not None  # set with f_prev
             L_new = L - f * (L - L_prev) / (f - f_prev)  # secant
         else:
             L_new = L + f
@@ -299,7 +302,9 @@ def blend_joints(pieces: list[Path], caps: list[Any], kinds: list[str], lines: l
     d_end = np.zeros(n)
     d_start = np.zeros(n)
     for i in todo:
-        d = min(tols[i], MAX_TRIM_FRACTION * lengths[i - 1], MAX_TRIM_FRACTION * lengths[i])
+        tol_i = tols[i]
+        assert tol_i is not None  # todo holds the joints with a tolerance
+        d = min(tol_i, MAX_TRIM_FRACTION * lengths[i - 1], MAX_TRIM_FRACTION * lengths[i])
         d_end[i - 1] = d_start[i] = d
     v_lo = np.zeros(n)
     v_hi = np.ones(n)
@@ -313,6 +318,8 @@ def blend_joints(pieces: list[Path], caps: list[Any], kinds: list[str], lines: l
         params(i)
     transitions: dict[int, np.ndarray] = {}
     for i in todo:
+        tol_i = tols[i]
+        assert tol_i is not None  # todo holds the joints with a tolerance
         corner = pieces[i - 1].evaluate(1.0, side="left")
         for _ in range(60):
             a, b = i - 1, i
@@ -322,8 +329,8 @@ def blend_joints(pieces: list[Path], caps: list[Any], kinds: list[str], lines: l
             p1, g1b, g2b = _jet(pieces[b], v_lo[b], "right", v_hi[b] - v_lo[b], lb)
             ctrl = _transition(p0, g1a, g2a, p1, g1b, g2b)
             dev = float(np.max(np.linalg.norm(_bezier_points(ctrl) - corner, axis=1)))
-            if dev <= tols[i]:
-                if _min_radius(ctrl) < MIN_RADIUS_FRACTION * tols[i]:
+            if dev <= tol_i:
+                if _min_radius(ctrl) < MIN_RADIUS_FRACTION * tol_i:
                     d_end[a] = d_start[b] = 0.0  # too tight: the joint stays a stop
                     params(a)
                     params(b)

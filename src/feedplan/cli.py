@@ -102,8 +102,8 @@ class _Parser(argparse.ArgumentParser):
     always reads as the value.
     """
 
-    def parse_known_args(self, args: Sequence[str] | None = None,
-                         namespace: argparse.Namespace | None = None) -> Any:
+    def parse_known_args(self, args: Iterable[str] | None = None,
+                         namespace: Any = None) -> tuple[Any, list[str]]:
         args = list(sys.argv[1:] if args is None else args)
         out: list[str] = []
         for k, tok in enumerate(args):

@@ -195,6 +195,7 @@ class Move:
         if self.kind in ("rapid", "line"):
             return self.start[None, :] + tt[:, None] * (self.end - self.start)[None, :]
         if self.kind == "arc":
+            assert self.center is not None  # an arc move has its centre
             a, b, c = _PLANES[_plane_code(self.plane)]
             ang = self.start_angle + self.sweep * tt
             out = np.empty((tt.size, 3))
@@ -202,6 +203,9 @@ class Move:
             out[:, b] = self.center[b] + self.radius * np.sin(ang)
             out[:, c] = self.start[c] + tt * (self.end[c] - self.start[c])
             return out
+        # a NURBS move has its control points, weights and knots
+        assert (self.control_points is not None and self.weights is not None
+                and self.knots is not None)
         lo, hi = self.knots[self.degree], self.knots[-self.degree - 1]
         return _nurbs_point(self.control_points, self.weights, self.knots, self.degree,
                             lo + tt * (hi - lo))
@@ -294,13 +298,17 @@ def tokenize(text: str) -> list[_Block]:
         for ch, what in (("#", "parameter"), ("[", "expression"), ("]", "expression")):
             if ch in body:
                 k = body.index(ch)
-                word = re.match(r"[^A-Z]*[A-Z]?[^A-Z]*", body[max(0, k - 1):]).group(0)
+                found = re.match(r"[^A-Z]*[A-Z]?[^A-Z]*", body[max(0, k - 1):])
+                assert found is not None  # every part optional: it always matches
+                word = found.group(0)
                 raise InvalidInputError(
                     f"G-code line {no}: {what} {word!r} is not supported (feedplan reads "
                     f"RS274/NGC with plain numbers: expand parameters and expressions in "
                     f"the CAM or post-processor): {raw.strip()!r}")
         if body.startswith("O"):
-            word = re.match(r"O\d*[A-Z]*", body).group(0)
+            found = re.match(r"O\d*[A-Z]*", body)
+            assert found is not None  # the body starts with O
+            word = found.group(0)
             raise InvalidInputError(
                 f"G-code line {no}: O-word {word!r} (subroutines and control flow) is not "
                 f"supported: {raw.strip()!r}")
@@ -402,7 +410,9 @@ class _Notes:
     def add(self, key: Any, line: int, message: str) -> None:
         if key not in self._items:
             self._items[key] = (message, [])
-        self._items[key][1].append(line)
+        lines = self._items[key][1]
+        assert lines is not None  # a key of add's, never an append's ("raw", n)
+        lines.append(line)
 
     def append(self, text: str) -> None:
         """A warning of its own (already naming its line)."""
@@ -876,7 +886,9 @@ def _arc_move(blk: _Block, st: _State, end: np.ndarray, clockwise: bool) -> Move
             if missing:
                 raise blk.error(f"missing arc centre: {missing[0]} word is required in "
                                 f"absolute arc centre mode G90.1")
-            cen = np.array([offs[a] * st.scale, offs[b] * st.scale])
+            oa, ob = offs[a], offs[b]
+            assert oa is not None and ob is not None  # none missing (checked above)
+            cen = np.array([oa * st.scale, ob * st.scale])
         else:
             cen = pa + np.array([(offs[a] or 0.0) * st.scale, (offs[b] or 0.0) * st.scale])
     r1 = float(np.linalg.norm(pa - cen))
@@ -940,6 +952,7 @@ def _nurbs_add(nurbs: dict[str, Any], blk: _Block, st: _State, first: bool = Fal
         raise blk.error(f"a NURBS control point needs both {la} and {lb}")
     has_pt = va is not None
     if has_pt:
+        assert va is not None and vb is not None  # both or neither (checked above)
         p = st.pos.copy() if not nurbs["points"] else nurbs["programmed"][-1].copy()
         if st.absolute:
             p[a], p[b] = va * st.scale, vb * st.scale

@@ -236,6 +236,7 @@ class Plan:
                            for k in range(dim)}
         left = left_side_indices(self, ts, u)
         if self.limits.chord_error is not None:
+            assert self.limits.period is not None  # chord_error comes with period (Limits)
             chord = chord_errors_along(self.path, u, feed, self.limits.period, left)
             out["chord error"] = float(np.max(chord) / self.limits.chord_error)
         caps = piece_feed_caps(self.path, u)
@@ -250,10 +251,10 @@ class Plan:
         and, for a plan whose spans say which construction they took (method
         ``"auto"``), per span: its u-range, the construction and both times."""
         count: Counter[str] = Counter()
-        duration: Counter[str] = Counter()
+        duration: dict[str, float] = {}  # (sums of floats: a Counter is typed for int counts)
         for s in self.segments:
             count[s.control] += 1
-            duration[s.control] += s.duration
+            duration[s.control] = duration.get(s.control, 0) + s.duration
         out = {
             "method": self.method,
             "total_time": self.total_time,

@@ -103,6 +103,7 @@ def plan_program(program: Any, limits: Limits, method: str = DEFAULT_METHOD, *,
     TimeLimitError
         Planning ran over ``time_limit``.
     """
+    path: Path
     if isinstance(program, list | tuple):
         path = join_passes(list(program))
     elif isinstance(program, Path):

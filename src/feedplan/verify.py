@@ -544,6 +544,7 @@ def _peaks(
         return quantity
 
     def chord(fr: _Frame):
+        assert lim.period is not None  # a chord error bound comes with period (Limits)
         feed, e = _values(fr.est, fr.err, 1, None)
         kap = kappa(fr)
         val = chord_error_at_feed(kap, feed, lim.period)
@@ -577,6 +578,7 @@ def _peaks(
 def _measured_chord_peak(smp: Samples, lim: Limits, delta: np.ndarray,
                          rtol: float) -> Peak:
     """The largest measured deviation of the samples' chords from their path."""
+    assert lim.chord_error is not None  # measured under a chord error bound only
     dev, far = chord_deviations(smp.path, smp.u, smp.position, largest_only=True)
     k = int(np.argmax(dev))
     rnd = 2 * float(np.linalg.norm(delta))  # the rounding of the point and of the chord
@@ -724,7 +726,9 @@ def _shifted_positions(position_at, tt: np.ndarray, shifts: list[float], extra: 
             out[h][a:a + block.size] = xs[j * block.size:(j + 1) * block.size]
             out_u[h][a:a + block.size] = us[j * block.size:(j + 1) * block.size]
         n = len(shifts) * block.size
+        assert u_extra is not None  # set with x_extra
         x_extra[mine], u_extra[mine] = xs[n:], us[n:]
+    assert x_extra is not None and u_extra is not None  # starts holds 0: one block at least
     return out, out_u, (x_extra, u_extra)
 
 
