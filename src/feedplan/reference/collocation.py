@@ -682,6 +682,7 @@ def collocation_optimum(
     sol = None
     for i, n in enumerate(grids):
         if i > 0:
+            assert sol is not None  # solved on the previous grid
             guess = _refine(sol, counts)
             counts = guess[-1]
         t0 = time.perf_counter()
@@ -690,6 +691,7 @@ def collocation_optimum(
         secs.append(time.perf_counter() - t0)
         times.append(float(np.sum(sol[0])))
     T_inf, err, order = richardson(grids, times)
+    assert sol is not None  # grids is not empty (checked above)
     Tp, u, s, w, z = sol
     t = np.concatenate([[0.0], np.cumsum(_steps(Tp, counts))])
     return CollocationResult(

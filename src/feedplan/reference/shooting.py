@@ -192,7 +192,11 @@ class _Problem:
             sig2 = (np.sum(r2 * r2, axis=-1) + np.sum(r1 * r3, axis=-1) - sig1**2) / sig
             return -(sig2 * s**3 + 3 * sig1 * s * w) / sig
         k = c.axis
-        target = c.sign * self.J[k] if c.kind == "J" else 0.0
+        if c.kind == "J":
+            assert self.J is not None  # parse_control checked the bound of each J control
+            target = c.sign * self.J[k]
+        else:
+            target = 0.0
         r1k, r2k, r3k = r1[..., k], r2[..., k], r3[..., k]
         return (target - r3k * s**3 - 3 * r2k * s * w) / r1k
 
@@ -233,7 +237,7 @@ class _Problem:
             def vsc1(_t, y):
                 return self.d(y[0])[0][k]
 
-            vsc1.terminal = True
+            vsc1.terminal = True  # type: ignore[attr-defined]  # solve_ivp's event flag
             events = [vsc1] if abs(self.d(y0[0])[0][k]) > 0 else None
         return integrate.solve_ivp(
             self.rhs(c, anchored), (0.0, dt), y0, method="DOP853", rtol=ODE_RTOL,
@@ -247,7 +251,11 @@ class _Problem:
         c = self.controls[i]
         _, r2, r3 = self.d(u)
         k = c.axis
-        target = c.sign * self.J[k] if c.kind == "J" else 0.0
+        if c.kind == "J":
+            assert self.J is not None  # parse_control checked the bound of each J control
+            target = c.sign * self.J[k]
+        else:
+            target = 0.0
         w = (target - r3[k] * s_star**3) / (3 * r2[k] * s_star)
         return np.array([u, s_star, w])
 
@@ -287,8 +295,10 @@ class _Problem:
             elif cond == "feed_rate":
                 out.append(feed_rate * self.t_scale / self.V)
             elif cond == "acc":
+                assert self.A is not None  # the condition of an A control, its bound checked
                 out.append(acc[q.axis] / self.A[q.axis] - q.sign)
             elif cond == "jerk":
+                assert self.J is not None  # the condition of a J control, its bound checked
                 out.append(jerk[q.axis] / self.J[q.axis] - q.sign)
         return out
 
@@ -355,7 +365,7 @@ def shoot(
     path: Path,
     limits: Limits,
     controls: Sequence[str],
-    durations_guess: Sequence[float],
+    durations_guess: Sequence[float] | np.ndarray,
     u_a: float = 0.0,
     u_b: float = 1.0,
     *,
@@ -464,20 +474,21 @@ def shoot(
             f"it is underdetermined"
         )
     # unknowns: expanded durations, then du/dt at each passage
-    x0, xs = [], []
+    start: list[float] = []  # x0 and xs as lists
+    scales: list[float] = []
     pseg = {p.segment: p for p in passage_list}
     T0 = float(guess.sum())
     for i, d in enumerate(guess):
         if i in pseg:
             t_in = min(max(pseg[i].t, 1e-4 * d), (1 - 1e-4) * d)
-            x0 += [t_in, d - t_in]
-            xs += [T0 / len(guess)] * 2
+            start += [t_in, d - t_in]
+            scales += [T0 / len(guess)] * 2
         else:
-            x0.append(d)
-            xs.append(T0 / len(guess))
-    x0 += [p.s for p in passage_list]
-    xs += [max(p.s, 1e-12) for p in passage_list]
-    x0, xs = np.array(x0), np.array(xs)
+            start.append(d)
+            scales.append(T0 / len(guess))
+    start += [p.s for p in passage_list]
+    scales += [max(p.s, 1e-12) for p in passage_list]
+    x0, xs = np.array(start), np.array(scales)
     x, rnorm, nfev, message = x0, np.inf, 0, ""
     if prob.n_equations == prob.n_unknowns:
         # square system: Powell's hybrid method (Broyden updates, few Jacobians); the
@@ -551,8 +562,8 @@ def _root_near(f, u: float, lo: float = 0.0, hi: float = 1.0) -> float | None:
             roots.append(g[i + 1])
         else:
             roots.append(optimize.brentq(f, g[i], g[i + 1], xtol=1e-15, rtol=1e-15))
-    roots = np.array(roots)
-    return float(roots[np.argmin(np.abs(roots - u))])
+    near = np.array(roots)
+    return float(near[np.argmin(np.abs(near - u))])
 
 
 def _check_passages(path: Path, parsed: list[Control], guess: np.ndarray,
