@@ -15,15 +15,15 @@ from types import SimpleNamespace
 import numpy as np
 
 from ..arcs import AxisMotionArc, Segment, axis_rates
-from ..planners.ca import AccelerationArc
 from .forms import BatchForm, register_batch_form, stacked
 from .newton import solve_monotone_grouped
 
 
-@register_batch_form(AxisMotionArc, AccelerationArc)
+@register_batch_form(AxisMotionArc)
 class AxisMotionForm(BatchForm):
     """:class:`~feedplan.arcs.AxisMotionArc` (and :class:`~feedplan.planners.ca.
-    AccelerationArc` without ``u_zero``, which evaluates as its base class)."""
+    AccelerationArc` without ``u_zero``, which evaluates as its base class; its module
+    registers this form for it)."""
 
     def __init__(self, segments: list[Segment]) -> None:
         super().__init__(segments)

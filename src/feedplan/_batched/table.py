@@ -16,6 +16,7 @@ from collections.abc import Iterator
 import numpy as np
 
 from ..arcs import Segment, stored_at_boundaries
+from . import axis, closed  # noqa: F401  (the forms of the classes of feedplan.arcs register)
 from .forms import BATCH_FORMS, BatchForm
 
 
@@ -42,8 +43,6 @@ class SegmentTable:
     """
 
     def __init__(self, segments: list[Segment]) -> None:
-        from . import axis, closed  # noqa: F401  (the built-in classes' forms register)
-
         self.segments = segments
         n = len(segments)
         self.t_start = np.array([s.t_start for s in segments])

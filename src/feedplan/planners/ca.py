@@ -69,6 +69,8 @@ from typing import Any, ClassVar
 import numpy as np
 from scipy.optimize import brentq
 
+from .._batched.axis import AxisMotionForm
+from .._batched.forms import register_batch_form
 from .._roots import solve_monotone
 from ..arcs import (
     AxisMotionArc,
@@ -213,6 +215,11 @@ class AccelerationArc(AxisMotionArc):
         d = super().to_dict()
         d.update(u_zero=self.u_zero)
         return d
+
+
+# a plan's batched evaluation: the axis arcs' form, which leaves an arc with u_zero to
+# its own state (the others evaluate as the base class)
+register_batch_form(AccelerationArc)(AxisMotionForm)
 
 
 @dataclass(frozen=True)
