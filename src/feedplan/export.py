@@ -1,5 +1,8 @@
 """Outputs a controller or a user consumes: CSV, NumPy, G-code and a feed B-spline.
 
+* :class:`Samples` is a plan sampled at a fixed period (made by
+  :func:`feedplan.sampling.sample`; here with its file formats, which it writes and
+  is read back from).
 * :func:`save_samples` picks the format of ``Samples.save(file)`` from the extension:
   ``.csv`` (:func:`write_csv`), ``.npz`` (:func:`write_npz`), ``.ngc`` / ``.gcode`` /
   ``.nc`` (:func:`write_gcode`). :func:`load_samples` reads the csv and npz back.
@@ -16,7 +19,7 @@ from __future__ import annotations
 
 import io
 import json
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path as FsPath
 from typing import TYPE_CHECKING, Any
 
@@ -26,9 +29,9 @@ from ._files import output_path
 from ._validate import as_positive_float
 from .errors import InfeasibleError, InvalidInputError
 from .limits import Limits, axis_name
-from .sampling import Samples
 
 if TYPE_CHECKING:  # pragma: no cover
+    from .paths.base import Path
     from .plan import Plan
 
 SAMPLES_FORMAT = "feedplan-samples/1"
@@ -41,6 +44,78 @@ GCODE_DECIMALS = 9
 
 _FIELDS = (("position", "", "mm"), ("velocity", "v", "mm/s"),
            ("acceleration", "a", "mm/s^2"), ("jerk", "j", "mm/s^3"))
+
+
+# ---------------------------------------------------------------------------- samples
+@dataclass(eq=False)
+class Samples:
+    """A plan sampled at a fixed period: the interpolation points and axis kinematics.
+
+    Attributes
+    ----------
+    t : ndarray, shape (n,) [s]
+        Sample times: k * period, plus total_time as the last one (see
+        :mod:`feedplan.sampling`).
+    u : ndarray, shape (n,)
+        Curve parameter u_k = u(t_k).
+    position : ndarray, shape (n, dim) [mm]
+    velocity : ndarray, shape (n, dim) [mm/s]
+    acceleration : ndarray, shape (n, dim) [mm/s^2]
+    jerk : ndarray, shape (n, dim) [mm/s^3]
+        Axis kinematics from the closed forms. Where the control switches the later
+        segment wins (the plan's rule), so a jerk jump shows its right-hand value.
+    feed : ndarray, shape (n,) [mm/s]
+        Tangential speed |dr/dt|.
+    period : float [s]
+        Sampling period T.
+    stop_times : tuple of float [s]
+        Times at which the plan is at rest: 0, every interior stop, total_time.
+    method : str
+        The planner that made the plan (``"cj"``, ``"ca"``, ...).
+    limits : Limits
+        The plan's limits.
+    path : Path or None
+        The tool path (None when the samples were read back from a file).
+    """
+
+    t: np.ndarray
+    u: np.ndarray
+    position: np.ndarray
+    velocity: np.ndarray
+    acceleration: np.ndarray
+    jerk: np.ndarray
+    feed: np.ndarray
+    period: float
+    stop_times: tuple[float, ...]
+    method: str
+    limits: Limits
+    path: Path | None = field(default=None, repr=False)
+
+    @property
+    def dim(self) -> int:
+        """Number of axes."""
+        return int(self.position.shape[1])
+
+    @property
+    def total_time(self) -> float:
+        """Time of the last sample [s] (the end of the plan)."""
+        return float(self.t[-1])
+
+    def __len__(self) -> int:
+        return int(self.t.size)
+
+    def __repr__(self) -> str:
+        return (f"Samples(n={self.t.size}, dim={self.dim}, period={self.period!r} s, "
+                f"total_time={self.total_time:.6f} s, method={self.method!r})")
+
+    def save(self, file: str | FsPath, **options: Any) -> None:
+        """Write the samples; the format follows the extension.
+
+        ``.csv`` (header row with units), ``.npz`` (NumPy archive) or ``.ngc`` /
+        ``.gcode`` / ``.nc`` (LinuxCNC G1 moves; options of
+        :func:`write_gcode`, e.g. ``chordal_tolerance``).
+        """
+        save_samples(self, file, **options)
 
 
 # --------------------------------------------------------------------------- dispatch

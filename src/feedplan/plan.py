@@ -21,7 +21,12 @@ from ._files import output_path
 from .arcs import Segment, segment_from_dict
 from .chord_error import chord_errors_along
 from .errors import InvalidInputError
-from .kinematics import axis_kinematics, left_side_at_joints, left_side_indices
+from .kinematics import (
+    axis_kinematics,
+    kinematics_at,
+    left_side_at_joints,
+    left_side_indices,
+)
 from .limits import Limits, axis_name
 from .methods import jerk_confined
 from .paths.base import Path
@@ -156,8 +161,6 @@ class Plan:
         InvalidInputError
             ``t`` not finite, or not 0- or 1-dimensional.
         """
-        from .sampling import kinematics_at
-
         arr = np.asarray(t, dtype=float)
         if arr.ndim > 1:
             raise InvalidInputError(f"t must be a scalar or a 1-D array; got shape {arr.shape}")

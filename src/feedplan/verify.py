@@ -2,7 +2,7 @@
 
 Nothing here uses a planner's internals or the segments' closed-form derivatives.
 From a :class:`~feedplan.plan.Plan` only the time law ``plan.u_at(t)`` and the path
-``plan.path.evaluate`` are used; from :class:`~feedplan.sampling.Samples` only ``t``,
+``plan.path.evaluate`` are used; from :class:`~feedplan.export.Samples` only ``t``,
 ``u`` and ``position`` (and their path, when they carry it). The speed bounds below
 read the path's geometry too (r', r'' for the curvature, its breakpoints and
 per-piece feed caps), never a planner's caps. Axis positions x_k(t) = r_k(u(t)) are
@@ -105,9 +105,11 @@ import numpy as np
 from ._validate import as_positive_float
 from .chord_error import chord_deviations, chord_error_at_feed, curvature
 from .errors import InvalidInputError
+from .export import Samples
 from .limits import Limits, axis_name
 from .methods import jerk_confined
-from .sampling import Samples, sample_times
+from .plan import Plan
+from .sampling import sample_times
 from .tolerances import VERIFY_RTOL
 
 #: Position round-off in units of eps * (max |x_k| + max |r'|) (evaluation + time-law inversion).
@@ -376,8 +378,6 @@ def verify(
     InvalidInputError
         Not a Plan or Samples, bad period, or limits that do not fit the axes.
     """
-    from .plan import Plan
-
     period = as_positive_float("verification period", period)
     rtol = float(rtol)
     if isinstance(plan_or_samples, Plan):
