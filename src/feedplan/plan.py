@@ -30,6 +30,7 @@ from .kinematics import (
 from .limits import Limits, axis_name
 from .methods import jerk_confined
 from .paths.base import Path
+from .paths.io import path_from_dict, path_to_dict
 from .speed_caps import piece_feed_caps
 
 PLAN_FORMAT = "feedplan-plan/1"
@@ -283,8 +284,6 @@ class Plan:
 
     # ----------------------------------------------------------------- serialization
     def to_dict(self) -> dict[str, Any]:
-        from .paths.io import path_to_dict
-
         return {
             "format": PLAN_FORMAT,
             "method": self.method,
@@ -297,8 +296,6 @@ class Plan:
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> Plan:
-        from .paths.io import path_from_dict
-
         if not isinstance(data, dict) or data.get("format") != PLAN_FORMAT:
             raise InvalidInputError(
                 f"plan JSON must have \"format\": \"{PLAN_FORMAT}\"; got "

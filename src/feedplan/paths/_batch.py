@@ -13,6 +13,9 @@ from typing import Any
 
 import numpy as np
 
+from .polynomial import Bezier
+from .primitives import Line, _Circular
+
 #: Rows per batch of the vectorized Bezier evaluation (bounds its temporary memory).
 _BEZIER_CHUNK = 1 << 16
 
@@ -45,9 +48,6 @@ class PieceBatch:
     """
 
     def __init__(self, pieces: list[Any], dim: int):
-        from .polynomial import Bezier
-        from .primitives import Line, _Circular
-
         n = len(pieces)
         self.pieces, self.dim = pieces, dim
         self.kind = np.zeros(n, dtype=np.int8)  # 0 generic, 1 line, 2 circular, 3 Bezier

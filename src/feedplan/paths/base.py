@@ -357,6 +357,16 @@ class Path(ABC):
         return f"{type(self).__name__}(dim={self.dim})"
 
 
+def path_to_dict(path: Path) -> dict[str, Any]:
+    """The JSON-ready description of ``path`` (with its ``"type"`` field).
+
+    Defined with the protocol, below the path families, since a composite writes its
+    pieces with it; :mod:`feedplan.paths.io` exports it with the readers."""
+    if not isinstance(path, Path):
+        raise InvalidInputError(f"path_to_dict needs a Path; got {type(path).__name__}")
+    return path.to_dict()
+
+
 def continuity_order(left: np.ndarray, right: np.ndarray, length: float) -> Any:
     """Parametric continuity class C^k (k = -1..3) between one-sided derivatives.
 

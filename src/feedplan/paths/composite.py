@@ -21,7 +21,7 @@ import numpy as np
 from ..errors import InvalidInputError
 from ..tolerances import DERIVATIVE_JUMP_RTOL, POSITION_GAP_TOL, TANGENT_GAP_TOL
 from ._batch import PieceBatch, groups_by_piece
-from .base import Path, checked_arc_length, continuity_order
+from .base import Path, checked_arc_length, continuity_order, path_to_dict
 
 
 @dataclass(frozen=True)
@@ -315,8 +315,6 @@ class Composite(Path):
 
     # ------------------------------------------------------------------ serialization
     def to_dict(self) -> dict[str, Any]:
-        from .io import path_to_dict
-
         d: dict[str, Any] = {"type": "Composite",
                              "pieces": [path_to_dict(p) for p in self.pieces],
                              "stop_at_joints": self.stop_at_joints}

@@ -13,7 +13,11 @@ from pathlib import Path as FsPath
 from typing import Any
 
 from ..errors import InvalidInputError
-from .base import Path
+from .base import Path, path_to_dict
+from .bspline import BSpline
+from .composite import Composite
+from .polynomial import Bezier, Polynomial
+from .primitives import Arc, Helix, Line
 
 PATH_FORMAT = "feedplan-path/1"
 
@@ -30,23 +34,18 @@ _FIELDS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
 }
 
 
-def _classes() -> dict[str, Any]:
-    from .bspline import BSpline
-    from .composite import Composite
+def _expression_path(**kwargs: Any) -> Path:
+    """An ExpressionPath (its module, which brings sympy, is loaded on first use)."""
     from .expression import ExpressionPath
-    from .polynomial import Bezier, Polynomial
-    from .primitives import Arc, Helix, Line
 
-    return {"Line": Line, "Arc": Arc, "Helix": Helix, "Polynomial": Polynomial,
-            "Bezier": Bezier, "BSpline": BSpline, "ExpressionPath": ExpressionPath,
-            "Composite": Composite}
+    return ExpressionPath(**kwargs)
 
 
-def path_to_dict(path: Path) -> dict[str, Any]:
-    """The JSON-ready description of ``path`` (with its ``"type"`` field)."""
-    if not isinstance(path, Path):
-        raise InvalidInputError(f"path_to_dict needs a Path; got {type(path).__name__}")
-    return path.to_dict()
+# type -> the class (or a function) that builds it from the fields
+_CLASSES: dict[str, Any] = {
+    "Line": Line, "Arc": Arc, "Helix": Helix, "Polynomial": Polynomial, "Bezier": Bezier,
+    "BSpline": BSpline, "ExpressionPath": _expression_path, "Composite": Composite,
+}
 
 
 def path_from_dict(data: Any, where: str = "path") -> Path:
@@ -75,7 +74,7 @@ def path_from_dict(data: Any, where: str = "path") -> Path:
         kwargs["pieces"] = [path_from_dict(p, f"{where}.pieces[{i}]")
                             for i, p in enumerate(pieces)]
     try:
-        return _classes()[kind](**kwargs)
+        return _CLASSES[kind](**kwargs)
     except InvalidInputError as exc:
         raise InvalidInputError(f"{where} ({kind}): {exc}") from None
     except TypeError as exc:  # e.g. a field of the wrong JSON kind
