@@ -46,7 +46,7 @@ from .errors import InvalidInputError
 from .paths.base import Path, continuity_order
 from .paths.bspline import BSpline
 from .paths.polynomial import Bezier
-from .paths.primitives import Helix, Line
+from .paths.primitives import PLANE_AXES, Helix, Line
 
 #: Largest share of a piece's length one blend may trim (two blends never overlap).
 MAX_TRIM_FRACTION = 0.4
@@ -188,10 +188,8 @@ def trim(path: Path, v0: float, v1: float) -> Path:
     if isinstance(path, Line):
         return Line(path.evaluate(v0), path.evaluate(v1))
     if isinstance(path, Helix):
-        from .gcode import _PLANES, _plane_code
-
         c = path.center.copy()
-        axial = _PLANES[_plane_code(path.plane)][2]
+        axial = PLANE_AXES[path.plane][2]
         c[axial] += path.pitch * path.turns * v0
         return Helix(c, path.radius, path.pitch, path.turns * (v1 - v0),
                      path.start_angle + 2 * math.pi * path.turns * v0, path.plane)

@@ -70,9 +70,13 @@ from typing import Any
 
 import numpy as np
 
+from ._validate import as_positive_float
+from .blend import blend_joints
 from .errors import InvalidInputError
-from .paths.base import Path
+from .paths.base import Path, continuity_order
+from .paths.bspline import BSpline
 from .paths.composite import Composite
+from .paths.primitives import Helix, Line
 
 MM_PER_INCH = 25.4
 #: Zero-length feed moves shorter than this (mm) are dropped with a warning.
@@ -1076,9 +1080,6 @@ def _g6_move(nurbs: dict[str, Any], st: _State) -> Move:
 # ---------------------------------------------------------------------------- paths
 def move_to_path(move: Move) -> Path:
     """The feedplan path of one move (3 axes, mm): Line, Helix or NURBS BSpline."""
-    from .paths.bspline import BSpline
-    from .paths.primitives import Helix, Line
-
     try:
         if move.kind in ("rapid", "line"):
             return Line(move.start, move.end)
@@ -1267,8 +1268,6 @@ class GcodeProgram(Composite):
         jump is judged in the shorter piece's own parameter instead (derivatives
         times its width^k, length floor its own length).
         """
-        from .paths.base import continuity_order
-
         out = set()
         for j in self.joints:
             i = j.index
@@ -1318,8 +1317,6 @@ def read_gcode(text_or_file: Any, *, blend: float | None = None, exact_stop: boo
         gives its text; ``blend`` and ``exact_stop`` together.
     """
     if blend is not None:
-        from ._validate import as_positive_float
-
         blend = as_positive_float("blend tolerance [mm]", blend)
         if exact_stop:
             raise InvalidInputError("read_gcode: give blend= or exact_stop=True, not both "
@@ -1348,8 +1345,6 @@ def read_gcode(text_or_file: Any, *, blend: float | None = None, exact_stop: boo
         if mode == "G64" and not moves[i - 1].stop_after:
             tols[i] = p if p else G64_DEFAULT_TOLERANCE
     if any(t is not None for t in tols):
-        from .blend import blend_joints
-
         pieces, caps, kinds, lines = blend_joints(pieces, caps, kinds, lines, tols)
     # map the moves onto the pieces (transitions of kind "blend" are interleaved)
     index = [j for j, k in enumerate(kinds) if k != "blend"]

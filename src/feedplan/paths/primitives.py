@@ -14,7 +14,8 @@ from .._validate import as_finite_array, as_finite_float, as_positive_float
 from ..errors import InvalidInputError
 from .base import Path, checked_arc_length
 
-_PLANES = {"xy": (0, 1, 2), "yz": (1, 2, 0), "zx": (2, 0, 1)}
+#: a Helix plane -> its axes (the circle's first and second, then the linear one)
+PLANE_AXES = {"xy": (0, 1, 2), "yz": (1, 2, 0), "zx": (2, 0, 1)}
 
 
 class _ConstantSpeed(Path):
@@ -252,9 +253,9 @@ class Helix(_Circular):
         c = as_finite_array("Helix center", center, ndim=1)
         if c.size != 3:
             raise InvalidInputError(f"Helix center must have 3 coordinates; got {c.size}")
-        if plane not in _PLANES:
+        if plane not in PLANE_AXES:
             raise InvalidInputError(
-                f"Helix plane must be one of {sorted(_PLANES)}; got {plane!r}"
+                f"Helix plane must be one of {sorted(PLANE_AXES)}; got {plane!r}"
             )
         self.center = c
         self.radius = as_positive_float("Helix radius [mm]", radius)
@@ -266,7 +267,7 @@ class Helix(_Circular):
         self.plane = plane
         self.dim = 3
         self._setup(c, self.radius, self.start_angle, 2.0 * np.pi * self.turns,
-                    _PLANES[plane], self.pitch * self.turns)
+                    PLANE_AXES[plane], self.pitch * self.turns)
 
     def to_dict(self) -> dict[str, Any]:
         return {"type": "Helix", "center": self.center.tolist(), "radius": self.radius,
