@@ -2,26 +2,25 @@
 
 Every method is a module of :mod:`feedplan.planners` with ``plan_span(path, limits, u_a, u_b,
 **options) -> (segments, diagnostics)``; adding a method is one entry in
-:data:`METHODS`. The modules are imported when first used, so the registry has no
-import-time dependency on the planners (the driver and the guard read it).
+:data:`METHODS`. The registry imports no planner (modules below the planners read it
+too: the plan, the plots, the verification); :func:`feedplan.planners.plan` imports
+a method's module when the method is first used.
 """
 
 from __future__ import annotations
 
-import importlib
 from dataclasses import dataclass
-from typing import Any
 
 
 @dataclass(frozen=True)
 class Method:
-    """A planning method: its module in this package (which has ``plan_span``), its
-    display name, whether its plans are jerk-confined (the jerk bound is checked), and
-    whether it honours per-piece feed caps that vary along a span (``piece_caps``; a
-    method that does not runs each span under its slowest piece's cap), and whether a
-    span it cannot plan is split at a joint of its pieces, with a stop there, and its
-    halves planned (``splits``: the default method never gives up on a feasible span;
-    the others plan the spans as given or say why not)."""
+    """A planning method: its module ``feedplan.planners.<name>`` (which has
+    ``plan_span``), its display name, whether its plans are jerk-confined (the jerk
+    bound is checked), and whether it honours per-piece feed caps that vary along a span
+    (``piece_caps``; a method that does not runs each span under its slowest piece's
+    cap), and whether a span it cannot plan is split at a joint of its pieces, with a
+    stop there, and its halves planned (``splits``: the default method never gives up
+    on a feasible span; the others plan the spans as given or say why not)."""
 
     name: str
     label: str
@@ -29,10 +28,6 @@ class Method:
     summary: str
     piece_caps: bool = False
     splits: bool = False
-
-    def plan_span(self) -> Any:
-        """The method's ``plan_span(path, limits, u_a, u_b, **options)``."""
-        return importlib.import_module(f"{__package__}.planners.{self.name}").plan_span
 
     def __repr__(self) -> str:  # (error messages list the names)
         return repr(self.name)

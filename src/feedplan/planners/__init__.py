@@ -11,6 +11,7 @@ span's slowest one (``cj``, ``ca``), plans every span
 
 from __future__ import annotations
 
+import importlib
 from typing import Any
 
 from ..errors import InvalidInputError
@@ -79,5 +80,12 @@ def plan(path: Path, limits: Limits, method: str = DEFAULT_METHOD, *,
     limits.for_dim(path.dim)
     if method not in METHODS:
         raise InvalidInputError(f"method must be one of {tuple(METHODS)}; got {method!r}")
-    return plan_spans(path, limits, method, METHODS[method].plan_span(), workers=workers,
+    return plan_spans(path, limits, method, _plan_span(method), workers=workers,
                       progress=progress, time_limit=time_limit, options=options)
+
+
+def _plan_span(method: str) -> Any:
+    """The ``plan_span`` of ``method``'s module in this package, imported on the
+    method's first use (FP_CJ, the grid optimizer with highspy and the default method
+    are about a tenth of a second, several per cent of ``import feedplan``)."""
+    return importlib.import_module(f"{__name__}.{METHODS[method].name}").plan_span
