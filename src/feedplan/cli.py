@@ -52,16 +52,22 @@ from typing import Any, NoReturn, TypeVar
 
 import numpy as np
 
-from . import planners
+from . import __version__, planners, sampling
 from .blocks import block_table, source_at
 from .cycle import cycle_time
-from .demo import CASE_TIME_LIMIT, DEMO_BUDGET, EXPERIMENT_TIME_LIMIT
+from .demo import CASE_TIME_LIMIT, DEMO_BUDGET, EXPERIMENT_TIME_LIMIT, run_demo
 from .errors import FeedplanError, InfeasibleError, InvalidInputError, TimeLimitError
+from .export import load_samples
 from .gcode import read_gcode
+from .kinematics import axis_kinematics
 from .limits import Limits, axis_name
 from .methods import METHOD_LABELS as METHOD_NAMES
+from .paths.io import load_path
+from .plan import Plan
 from .planners import DEFAULT_METHOD, METHODS
 from .planners.driver import PROGRESS_PERIOD
+from .plotting import FORMATS, save_figure, spectrum_figure, write_comparison, write_figures
+from .verify import verify
 
 EXIT_OK = 0
 EXIT_VERIFY_FAILED = 1
@@ -81,7 +87,7 @@ LIMIT_OPTIONS = {"vmax": "--vmax", "amax": "--amax", "jmax": "--jmax",
 
 #: File suffixes read as G-code (through :func:`feedplan.read_gcode`).
 GCODE_SUFFIXES = (".ngc", ".nc", ".gcode", ".tap")
-#: File suffixes read as samples (through the sampling module's loader).
+#: File suffixes read as samples (through :func:`feedplan.load_samples`).
 SAMPLE_SUFFIXES = (".csv", ".npz")
 
 #: a value that starts like a negative number (argparse would take it for an option)
@@ -192,8 +198,6 @@ def _per_axis(name: str, unit: str):
 
 
 def _formats(text: str) -> tuple[str, ...]:
-    from .plotting import FORMATS
-
     fmts = tuple(f.strip().lower().lstrip(".") for f in text.split(",") if f.strip())
     bad = [f for f in fmts if f not in FORMATS]
     if bad or not fmts:
@@ -282,8 +286,6 @@ def _add_plot(p: argparse.ArgumentParser, default: str | None = None) -> None:
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``feedplan`` command."""
-    from . import __version__
-
     parser = _Parser(
         prog="feedplan",
         description="Time-optimal feedrate planning along CNC tool paths: jerk-confined "
@@ -564,7 +566,7 @@ def load_input(file: str, kinds: Sequence[str] = ("plan", "path"),
     if suffix in GCODE_SUFFIXES:
         kind, obj = "path", _read_gcode(p, gcode or {})
     elif suffix in SAMPLE_SUFFIXES:
-        kind, obj = "samples", _load_samples(p)
+        kind, obj = "samples", load_samples(p)
     else:
         data = _read_json(p)
         if isinstance(data, dict) and str(data.get("format", "")).startswith("feedplan-plan"):
@@ -577,17 +579,8 @@ def load_input(file: str, kinds: Sequence[str] = ("plan", "path"),
 
 
 def _plan_from_dict(p: FsPath, data: dict[str, Any]) -> Any:
-    import importlib
-
-    from .plan import Plan
-
-    # a planner may register its own segment types (e.g. FP_CA's); load it first
-    method = data.get("method")
-    if method in METHOD_NAMES:
-        try:
-            importlib.import_module(f"feedplan.planners.{method}")
-        except ImportError:
-            pass
+    # (the planners' own segment types, FP_CA's and the grid optimizer's, register
+    # when the package is imported)
     try:
         return Plan.from_dict(data)
     except (KeyError, TypeError, IndexError) as exc:
@@ -596,10 +589,6 @@ def _plan_from_dict(p: FsPath, data: dict[str, Any]) -> Any:
 
 
 def _load_path(p: FsPath, data: Any) -> Any:
-    try:
-        from .paths.io import load_path
-    except ImportError:  # pragma: no cover - io lands with the path families
-        raise InvalidInputError("reading path JSON needs feedplan.paths.io") from None
     try:
         return load_path(p)
     except (KeyError, TypeError, IndexError, AttributeError) as exc:
@@ -614,24 +603,6 @@ def _read_gcode(p: FsPath, options: dict[str, Any]) -> Any:
         more = f" (and {len(warnings) - 1} more)" if len(warnings) > 1 else ""
         sys.stderr.write(f"feedplan: note: {p.name}: {_one_line(warnings[0])}{more}\n")
     return getattr(result, "path", result)
-
-
-def _load_samples(p: FsPath) -> Any:
-    import importlib
-
-    for module, name in (("feedplan.export", "load_samples"),
-                         ("feedplan.sampling", "load_samples")):
-        try:
-            loader = getattr(importlib.import_module(module), name, None)
-        except ImportError:
-            loader = None
-        if loader is not None:
-            return loader(p)
-    from .sampling import Samples
-
-    if hasattr(Samples, "load"):
-        return Samples.load(p)
-    raise InvalidInputError(f"{p}: reading samples files is not available in this version")
 
 
 def _plan(path: Any, limits: Limits, method: str, args: argparse.Namespace | None = None) -> Any:
@@ -811,8 +782,6 @@ def block_table_text(plan: Any) -> str:
 
 def _peaks(plan: Any, per: int = 64) -> dict[str, Any]:
     """Peak |a_k| and |j_k| inside segments, and the largest jump of a_k between them."""
-    from .kinematics import axis_kinematics
-
     dim = plan.path.dim
     acc_max = np.zeros(dim)
     jerk_max = np.zeros(dim)
@@ -893,8 +862,6 @@ def cmd_plan(args: argparse.Namespace) -> int:
             plan.save(target)
             texts.append(f"plan written to {target}")
         if args.plot:
-            from .plotting import write_figures
-
             written = write_figures(plan, args.plot, stem=name, formats=args.format)
             texts.append(f"{len(written)} figures written to {args.plot}/")
         print("\n".join(texts))
@@ -903,12 +870,10 @@ def cmd_plan(args: argparse.Namespace) -> int:
 
 
 def cmd_sample(args: argparse.Namespace) -> int:
-    from .sampling import sample
-
     plan = _obtain_plan(args, args.input)
     with _Stage(f"sampling {plan.total_time:.6g} s of motion every {args.period:g} s",
                 args.quiet):
-        samples = sample(plan, args.period)
+        samples = sampling.sample(plan, args.period)
     out = FsPath(args.output)
     out.parent.mkdir(parents=True, exist_ok=True)
     samples.save(out)
@@ -927,8 +892,6 @@ def _verdict(result: Any) -> bool:
 
 
 def cmd_verify(args: argparse.Namespace) -> int:
-    from .verify import verify
-
     kind, obj = load_input(args.input, kinds=("plan", "samples"))
     base = obj.limits if kind == "plan" else getattr(obj, "limits", None)
     limits = _override_limits(args, base)
@@ -988,8 +951,6 @@ def cmd_compare(args: argparse.Namespace) -> int:
     if args.modes:
         vib = _vibration(plans["ca"], plans["cj"], args.modes, args.period, label)
     if args.plot and not args.no_plot:
-        from .plotting import save_figure, spectrum_figure, write_comparison, write_figures
-
         stem = FsPath(args.path).stem
         files = write_figures(plans["ca"], args.plot, f"{stem}-ca", args.format)
         files += write_figures(plans["cj"], args.plot, f"{stem}-cj", args.format)
@@ -1005,10 +966,9 @@ def cmd_compare(args: argparse.Namespace) -> int:
 
 def _vibration(plan_ca: Any, plan_cj: Any, modes: list[tuple[float, float]],
                period: float, label: str = "FP_CJ") -> dict[str, Any]:
-    from .sampling import sample
-    from .vibration import compare
+    from .vibration import compare  # (scipy.signal: loaded for the vibration only)
 
-    vib = compare(sample(plan_ca, period), sample(plan_cj, period), modes)
+    vib = compare(sampling.sample(plan_ca, period), sampling.sample(plan_cj, period), modes)
     a, b = vib["a"], vib["b"]
     rows = [
         ["peak structural acceleration [g]", _fmt(a["peak_g"], 4), _fmt(b["peak_g"], 4),
@@ -1025,8 +985,6 @@ def _vibration(plan_ca: Any, plan_cj: Any, modes: list[tuple[float, float]],
 
 
 def cmd_demo(args: argparse.Namespace) -> int:
-    from .demo import run_demo
-
     only = None if args.cases is None else [c.strip() for c in args.cases.split(",") if c.strip()]
     report = run_demo(args.out, formats=args.format,
                       progress=functools.partial(progress, quiet=args.quiet, lines=True),

@@ -29,11 +29,16 @@ from typing import Any
 
 import numpy as np
 
-from .errors import InvalidInputError
+from .errors import FeedplanError, InvalidInputError
 from .limits import Limits
 from .methods import METHOD_LABELS as METHOD_NAMES
 from .paths.base import Path
+from .paths.composite import Composite
 from .paths.polynomial import Polynomial
+from .planners import plan as make_plan
+from .plotting import save_figure, spectrum_figure, write_comparison, write_figures
+from .sampling import sample
+from .verify import verify
 
 #: Sampling period of the experiment [s] (paper section 4.2).
 EXPERIMENT_PERIOD = 1e-3
@@ -96,8 +101,6 @@ def example2_path() -> Path:
 
 def five_copies_path() -> Path:
     """Five copies of (10u, 10u^2), each starting where the last ended, stops at joints."""
-    from .paths.composite import Composite
-
     pieces = [Polynomial([[10.0 * i, 10.0], [10.0 * i, 0.0, 10.0]]) for i in range(5)]
     return Composite(pieces, stop_at_joints=True)
 
@@ -155,10 +158,6 @@ def _identity(items: Iterable[Any], total: int | None = None, desc: str = "",
 
 def _run_case(case: Case, method: str, out: FsPath, formats: Sequence[str],
               seconds: float | None = CASE_TIME_LIMIT) -> dict[str, Any]:
-    from .errors import FeedplanError
-    from .planners import plan as make_plan
-    from .plotting import write_figures
-
     res: dict[str, Any] = {"method": method}
     t0 = time.perf_counter()
     try:
@@ -189,11 +188,9 @@ def _run_case(case: Case, method: str, out: FsPath, formats: Sequence[str],
 
 
 def _sample_and_verify(plan: Any, out: FsPath, stem: str) -> dict[str, Any]:
-    """Samples at 1 ms (CSV) and the independent verification, when those modules exist."""
+    """Samples at 1 ms (CSV) and the independent verification."""
     res: dict[str, Any] = {}
     try:
-        from .sampling import sample
-
         samples = sample(plan, EXPERIMENT_PERIOD)
         samples.save(out / f"{stem}-samples.csv")
         res["samples_file"] = f"{stem}-samples.csv"
@@ -202,8 +199,6 @@ def _sample_and_verify(plan: Any, out: FsPath, stem: str) -> dict[str, Any]:
         res["samples_error"] = f"{type(exc).__name__}: {' '.join(str(exc).split())}"
         return res
     try:
-        from .verify import verify
-
         v = verify(samples)
         worst = v.worst() if hasattr(v, "worst") else None
         res["verify"] = f"{'passed' if v.ok else 'FAILED'}" + (
@@ -225,9 +220,7 @@ def _vibration(plan_a: Any, plan_b: Any, out: FsPath, stem: str,
                formats: Sequence[str]) -> dict[str, Any]:
     """Simulated vibration of the two plans sampled at 1 ms, and the spectrum figure."""
     try:
-        from .plotting import save_figure, spectrum_figure
-        from .sampling import sample
-        from .vibration import compare
+        from .vibration import compare  # (scipy.signal: loaded for the vibration only)
 
         vib = compare(sample(plan_a, EXPERIMENT_PERIOD), sample(plan_b, EXPERIMENT_PERIOD),
                       DEMO_MODES)
@@ -366,8 +359,6 @@ def run_demo(out: str | FsPath = "feedplan-out", formats: Sequence[str] = ("png"
     InvalidInputError
         A key of ``only`` names no case.
     """
-    from .plotting import write_comparison
-
     out = FsPath(out)
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()

@@ -52,7 +52,7 @@ from scipy import optimize
 from .._roots import solve_scalar
 from ..arcs import AxisMotionArc, ConstantSpeedArc, Segment, SpeedArc, State
 from ..errors import BudgetExceededError, InfeasibleError, InvalidInputError
-from ..limits import Limits, axis_name
+from ..limits import AXIS_NAMES, Limits, axis_name
 from ..paths.base import Path
 from ._constant_feed import constant_feed_limits
 from ._phase import Control, SpanModel
@@ -654,7 +654,6 @@ def _ignored(label: str | None) -> tuple[str, int | None]:
     for kind, key in (("jerk", "VLS1 ("), ("accel", "VLS2 (")):
         if label.startswith(key):
             letter = label[len(key)]
-            from ..limits import AXIS_NAMES
             return kind, AXIS_NAMES.index(letter) if letter in AXIS_NAMES else None
     if label.startswith("VLS3"):
         return "feed", None

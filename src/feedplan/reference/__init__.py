@@ -49,6 +49,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import InvalidInputError
+from ..limits import AXIS_NAMES
 from .collocation import CollocationResult, collocation_optimum, richardson
 from .shooting import Passage, ShootingResult, shoot
 
@@ -169,8 +170,6 @@ def _passages(plan: Any, labels: list[str], durs: np.ndarray,
               ranges: list[tuple[float, float]]) -> list[Passage]:
     """Points where a merged +-Jk or +-Ak group crosses x_k' = 0, with guesses from the
     plan."""
-    from ..limits import AXIS_NAMES
-
     out = []
     for i, (lab, (lo, hi)) in enumerate(zip(labels, ranges, strict=True)):
         if lab[1:2] not in ("J", "A") or hi - lo <= 1e-9:

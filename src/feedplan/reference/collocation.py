@@ -60,9 +60,12 @@ from typing import Any
 import numpy as np
 
 from ..errors import InfeasibleError, InvalidInputError
-from ..limits import Limits
+from ..limits import Limits, axis_name
 from ..paths.base import Path
+from ..speed_caps import chord_feed_cap, curvature_from_derivatives
+from ..speed_caps import feed_cap as speed_feed_cap
 from ._common import PathDerivatives, control_label, kinematics
+from .shooting import Passage
 
 #: Largest Chebyshev degree used for a derivative of the path on one smooth piece.
 CHEB_MAX_DEGREE = 64
@@ -209,9 +212,6 @@ class CollocationResult:
     def _speed_cap_labels(self, u: np.ndarray, r1: np.ndarray, r2: np.ndarray, s: np.ndarray,
                           feed: np.ndarray, rtol: float) -> list[str]:
         """"Vx", "C", "F" or "" per interval midpoint (see :meth:`interval_labels`)."""
-        from ..limits import axis_name
-        from ..speed_caps import chord_feed_cap, curvature_from_derivatives
-
         out = [""] * u.size
         Vax = self.limits.axis_velocity(self.path.dim)
         if Vax is not None:
@@ -283,8 +283,6 @@ class CollocationResult:
         works directly. ``min_intervals`` is passed to :meth:`structure` (use 1 when
         a real arc may be as short as one interval).
         """
-        from .shooting import Passage
-
         controls, durations = self.structure(min_intervals)
         starts = np.concatenate([[0.0], np.cumsum(durations)[:-1]])
         d = PathDerivatives(self.path)
@@ -435,8 +433,6 @@ def _initial_guess(path: Path, limits: Limits, u_a: float, u_b: float, n: int,
         cand.append(L / limits.vmax)
     if limits.has_speed_caps or feed_cap is not None:
         # the time at the speed caps alone: int sigma / v_cap du
-        from ..speed_caps import feed_cap as speed_feed_cap
-
         uu = np.linspace(u_a, u_b, 401)
         d = path.derivatives(uu)
         cap = speed_feed_cap(limits, d[1], d[2])
