@@ -21,10 +21,16 @@ from ._files import output_path
 from .arcs import Segment, segment_from_dict
 from .chord_error import chord_errors_along
 from .errors import InvalidInputError
-from .kinematics import axis_kinematics, left_side_at_joints, left_side_indices
+from .kinematics import (
+    axis_kinematics,
+    kinematics_at,
+    left_side_at_joints,
+    left_side_indices,
+)
 from .limits import Limits, axis_name
 from .methods import jerk_confined
 from .paths.base import Path
+from .paths.io import path_from_dict, path_to_dict
 from .speed_caps import piece_feed_caps
 
 PLAN_FORMAT = "feedplan-plan/1"
@@ -156,8 +162,6 @@ class Plan:
         InvalidInputError
             ``t`` not finite, or not 0- or 1-dimensional.
         """
-        from .sampling import kinematics_at
-
         arr = np.asarray(t, dtype=float)
         if arr.ndim > 1:
             raise InvalidInputError(f"t must be a scalar or a 1-D array; got shape {arr.shape}")
@@ -281,8 +285,6 @@ class Plan:
 
     # ----------------------------------------------------------------- serialization
     def to_dict(self) -> dict[str, Any]:
-        from .paths.io import path_to_dict
-
         return {
             "format": PLAN_FORMAT,
             "method": self.method,
@@ -295,8 +297,6 @@ class Plan:
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> Plan:
-        from .paths.io import path_from_dict
-
         if not isinstance(data, dict) or data.get("format") != PLAN_FORMAT:
             raise InvalidInputError(
                 f"plan JSON must have \"format\": \"{PLAN_FORMAT}\"; got "
