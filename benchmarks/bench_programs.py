@@ -5,13 +5,14 @@ the repository; ``--root`` or $FEEDPLAN_SHARED_GCODE to point elsewhere; ``--dir
 take one of them): the generator (from the program's own comments), blocks, pieces of
 the composite, stops, read time, the CPU time of planning with ``method="ca"``
 (``--method``) through ``feedplan.plan_program`` (this process and its workers), the
-program's cycle time by parts (``feedplan.cycle_time``: machining on the feed moves,
-rapid on the G0 moves, G4 dwell), the ratio plan CPU time / machining time, and
-whether ``feedplan.verify`` passes. Failures are listed under the table with their
-whole message. Each program is read as its G61 / G64 P Q words say; a program with
-cutter compensation is refused by default and then read uncompensated
-(``cutter_compensation="ignore"``), which the table marks. Limits: V = 100 mm/s,
-A = 1000 mm/s^2, J = 2e4 mm/s^3.
+spans and how many of them reused the plan of a congruent one (the same pieces moved,
+as repeated passes are), the program's cycle time by parts (``feedplan.cycle_time``:
+machining on the feed moves, rapid on the G0 moves, G4 dwell), the ratio plan CPU
+time / machining time, and whether ``feedplan.verify`` passes. Failures are listed
+under the table with their whole message. Each program is read as its G61 / G64 P Q
+words say; a program with cutter compensation is refused by default and then read
+uncompensated (``cutter_compensation="ignore"``), which the table marks. Limits:
+V = 100 mm/s, A = 1000 mm/s^2, J = 2e4 mm/s^3.
 
     .venv/bin/python benchmarks/bench_programs.py [--root DIR] [--dirs linuxcnc]
         [--workers 1] [--only NAME] [--method auto] [--time-limit S]
@@ -84,9 +85,10 @@ def main() -> None:
     limits = feedplan.Limits(100.0, 1000.0, 2e4)
     print(f"V = 100 mm/s, A = 1000 mm/s^2, J = 2e4 mm/s^3; method {args.method}; "
           f"workers {args.workers}\n")
-    print("| program | generator | blocks | pieces | stops | read [s] | plan CPU [s] "
-          "| machining [s] | rapid [s] | dwell [s] | cycle [s] | plan / machining | verify |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+    print("| program | generator | blocks | pieces | stops | read [s] | spans (reused) "
+          "| plan CPU [s] | machining [s] | rapid [s] | dwell [s] | cycle [s] "
+          "| plan / machining | verify |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     failed: list[Path] = []
     messages: list[str] = []
     for path in files:
@@ -96,7 +98,7 @@ def main() -> None:
         try:
             prog, note = read(path)
         except InvalidInputError as exc:
-            print(f"| {name} | {generator(path, text)} | | | | read failed | |{' |' * 6}")
+            print(f"| {name} | {generator(path, text)} | | | | read failed | | |{' |' * 6}")
             messages.append(f"{name}: read: {exc}")
             continue
         name += note
@@ -131,15 +133,17 @@ def run(name: str, row: str, prog: feedplan.GcodeProgram, limits: feedplan.Limit
         plan = feedplan.plan_program(prog, limits, args.method, workers=args.workers,
                                      progress=False, time_limit=args.time_limit)
     except (InfeasibleError, InvalidInputError, TimeLimitError) as exc:
-        print(f"{row} failed after {cpu_time() - c0:.1f} s CPU (below) |{' |' * 6}",
+        print(f"{row} | failed after {cpu_time() - c0:.1f} s CPU (below) |{' |' * 6}",
               flush=True)
         messages.append(f"{name}: {type(exc).__name__}: {exc}")
         return True
     t_plan = cpu_time() - c0
     check = feedplan.verify(plan)
     c = feedplan.cycle_time(plan)
-    print(f"{row} {t_plan:.1f} | {c.machining:.3f} | {c.rapid:.3f} | {c.dwell:g} | "
-          f"{c.total:.3f} | {t_plan / c.machining:.3f} | "
+    spans = plan.diagnostics["spans"]
+    reused = sum("congruent_to" in d for d in spans)
+    print(f"{row} {len(spans):,} ({reused:,}) | {t_plan:.1f} | {c.machining:.3f} | "
+          f"{c.rapid:.3f} | {c.dwell:g} | {c.total:.3f} | {t_plan / c.machining:.3f} | "
           f"{'ok' if check.ok else 'FAILED'} |", flush=True)
     if not check.ok:
         messages.append(f"{name}: verify: " + "; ".join(check.failures))

@@ -14,7 +14,7 @@ Times are absolute [s]; each segment covers [t_start, t_end] and [u_start, u_end
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any, ClassVar
 
 import numpy as np
@@ -104,6 +104,12 @@ class Segment:
     def _time(self, u: np.ndarray) -> np.ndarray:
         raise NotImplementedError
 
+    def moved(self, offset: np.ndarray) -> Segment:
+        """The same time law on a path moved by ``offset`` [mm] (a congruent one: the
+        same derivatives, see ``Path.congruence_key``): a copy, whose closed forms in
+        axis positions are moved with it (this class holds none)."""
+        return replace(self)
+
     def shifted(self, dt: float) -> Segment:
         """The same segment with its time range moved by ``dt``."""
         import copy
@@ -151,6 +157,9 @@ class AxisMotionArc(Segment):
     j: float = 0.0
 
     kind: ClassVar[str] = "axis"
+
+    def moved(self, offset: np.ndarray) -> Segment:
+        return replace(self, x0=self.x0 + float(offset[self.axis]))
 
     @property
     def constants(self) -> dict[str, Any]:

@@ -348,6 +348,15 @@ class Path(ABC):
                     f"(a tool path must have nonzero speed everywhere in [0, 1])"
                 )
 
+    # ------------------------------------------------------------------ congruence
+    def congruence_key(self) -> tuple[Any, ...] | None:
+        """A key two paths share only where their derivatives of orders 1 to 3 are the
+        same functions of u, bit for bit: the paths differ by a translation at most, so
+        a plan of one, its axis positions moved, is a plan of the other (the driver
+        plans such spans of a program once). None: no key (the family's derivatives
+        depend on where the curve lies, as a NURBS's do, or it has none written)."""
+        return None
+
     # ------------------------------------------------------------------ serialization
     @abstractmethod
     def to_dict(self) -> dict[str, Any]:

@@ -295,6 +295,12 @@ class BSpline(Path):
             r.append(out)
         return r
 
+    def congruence_key(self) -> tuple[Any, ...] | None:
+        if self.weights is not None:  # (a NURBS's derivatives depend on its position)
+            return None
+        return ("BSpline", self._coef[1].shape, self._starts.tobytes(),
+                self._coef[1].tobytes())
+
     # ------------------------------------------------------------------ serialization
     def to_dict(self) -> dict[str, Any]:
         d: dict[str, Any] = {"type": "BSpline", "control_points": self.control_points.tolist(),

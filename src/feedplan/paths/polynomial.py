@@ -107,6 +107,10 @@ class Polynomial(Path):
             acc = acc * u + ci
         return acc
 
+    def congruence_key(self) -> tuple[Any, ...]:
+        # (the derivatives' coefficient tables: every coefficient but the constant one)
+        return ("Polynomial", self.coefficients.shape, self._derived[1].tobytes())
+
     def to_dict(self) -> dict[str, Any]:
         return {"type": "Polynomial", "coefficients": self.coefficients.tolist()}
 
@@ -237,6 +241,11 @@ class Bezier(Path):
                 float(np.min(sp)) - bound > CUSP_RTOL * mean:
             return
         super()._check_regular(name)
+
+    def congruence_key(self) -> tuple[Any, ...]:
+        if self._power is not None:  # (evaluated as its power form)
+            return ("Bezier", *self._power.congruence_key())
+        return ("Bezier", self.control_points.shape, self._nets[1].tobytes())
 
     def to_dict(self) -> dict[str, Any]:
         return {"type": "Bezier", "control_points": self.control_points.tolist()}

@@ -84,6 +84,9 @@ class Line(_ConstantSpeed):
             return float(self.p0[k] + u * self._delta[k])
         return float(self._delta[k]) if order == 1 else 0.0
 
+    def congruence_key(self) -> tuple[Any, ...]:
+        return ("Line", self._delta.tobytes())
+
     def to_dict(self) -> dict[str, Any]:
         return {"type": "Line", "p0": self.p0.tolist(), "p1": self.p1.tolist()}
 
@@ -109,6 +112,11 @@ class _Circular(_ConstantSpeed):
         self._rise = rise
         self.breakpoints = np.empty(0)
         self._speed = float(np.hypot(radius * dtheta, rise))
+
+    def congruence_key(self) -> tuple[Any, ...]:
+        # (the centre is the translation; the derivatives are R, theta's law, the rise)
+        return (type(self).__name__, self.dim, self._R, self._a0, self._dth, self._axes,
+                self._rise)
 
     def _derivatives(self, u: np.ndarray, side: str) -> np.ndarray:
         th = self._a0 + self._dth * u

@@ -217,6 +217,39 @@ class SpanView(Path):
         x = np.clip((out - self.a) / self.scale, 0.0, 1.0)
         return x.reshape(ss.shape) if ss.ndim else x[0]
 
+    def congruence_key(self) -> tuple[Any, ...] | None:
+        """Equal for spans whose pieces are the same up to a translation (their own
+        keys) with the same feed caps; None where a piece has no key. Such spans are
+        congruent where they also lie on x alike (:meth:`same_layout`)."""
+        keys = tuple(p.congruence_key() for p in self.pieces)
+        if any(k is None for k in keys):
+            return None
+        return keys, tuple(self.feed_cap)
+
+    def layout(self) -> np.ndarray:
+        """How the pieces lie on x: per piece its first x and its width in x, then the
+        piece parameters where the span starts and ends (shape (2 n + 2,))."""
+        if len(self.pieces) == 1:
+            return np.array([0.0, 1.0, self._v0, self._v1])
+        wx = np.diff(self._x_edges)
+        first = (self.a - self._edges[0]) / self._width[0]
+        last = (self.b - self._edges[-2]) / self._width[-1]
+        return np.concatenate([np.column_stack([self._x_edges[:-1], wx]).ravel(),
+                               [first, last]])
+
+    @staticmethod
+    def same_layout(a: np.ndarray, b: np.ndarray, rtol: float) -> bool:
+        """Whether two :meth:`layout` arrays put every point of x on the same piece
+        parameter to ``rtol`` (the joints and widths to rtol of the piece's width, the
+        span's ends to rtol on their pieces). The views' joints come from the program's
+        u, whose round-off grows along the program: two repeats of one pass agree to
+        about 1e-12 relative on long pieces but 1e-9 on a short blend far along."""
+        if a.shape != b.shape:
+            return False
+        wa = a[1:-2:2]
+        return bool(np.all(np.abs(a[:-2] - b[:-2]).reshape(-1, 2) <= rtol * wa[:, None])
+                    and np.all(np.abs(a[-2:] - b[-2:]) <= rtol))
+
     def to_dict(self) -> dict[str, Any]:
         raise InvalidInputError("a SpanView is a planning helper and is not serialized")
 

@@ -67,6 +67,14 @@ MAX_WORKERS = 8
 PROGRESS_PERIOD = 5.0
 #: Relative excess over a limit that the final guard refuses (every method).
 GUARD_RTOL = 1e-6
+#: plan each set of congruent spans of a composite once (:func:`_congruent_firsts`) and
+#: reuse the plan, guarded, on the others
+REUSE_CONGRUENT = True
+#: how closely two congruent spans must lie on x (``SpanView.same_layout``): a tenth of
+#: the optimizer's certificate margin (``_timelaw.CERT_MARGIN``), so that feed,
+#: acceleration and jerk (which follow the chain-rule factor to the powers 1, 2, 3)
+#: differ between the two by less than the margin each certified plan keeps
+CONGRUENCE_RTOL = 1e-10
 
 PlanSpan = Callable[..., tuple[list, dict]]
 
@@ -282,6 +290,53 @@ def _run_task(task: _Task) -> tuple:
     return ("ok", segs, diag)
 
 
+def _congruent_firsts(tasks: list[_Task]) -> list[int]:
+    """Per task, the index of the first task congruent to it (its own where none is):
+    spans of a composite with equal ``SpanView.congruence_key`` (the same pieces up to
+    a translation) and equal limits that lie on x alike to CONGRUENCE_RTOL
+    (``SpanView.same_layout``), as a program's repeated passes do."""
+    groups: dict[Any, list[tuple[int, np.ndarray]]] = {}
+    out = []
+    for task in tasks:
+        view = task.path
+        key = view.congruence_key() if isinstance(view, SpanView) else None
+        if key is None or not isinstance(view, SpanView):
+            out.append(task.index)
+            continue
+        lay = view.layout()
+        known = groups.setdefault((key, repr(task.limits)), [])
+        match = next((i for i, other in known
+                      if SpanView.same_layout(other, lay, CONGRUENCE_RTOL)), None)
+        if match is None:
+            known.append((task.index, lay))
+            match = task.index
+        out.append(match)
+    return out
+
+
+def _congruent_result(first: _Task, res: tuple, task: _Task) -> tuple:
+    """The plan of ``first`` reused on the congruent span ``task``: the same time law,
+    its axis-position closed forms moved by the offset between the two spans (their
+    derivatives are the same, bit for bit), checked by the final guard on ``task``'s
+    own path. Where ``first`` failed, or the guard refuses the reused plan, ``task``
+    is planned itself."""
+    if res[0] != "ok":
+        return _run_task(task)
+    offset = task.path.evaluate(0.0) - first.path.evaluate(0.0)
+    segs = [g.moved(offset) for g in res[1]]
+    for g in segs:
+        g.path = task.path
+    try:
+        _guard(task.path, task.limits, segs, task.method, task.a, task.b, task.to_u)
+    except InfeasibleError:
+        return _run_task(task)
+    for g in segs:  # (as _run_task sends a view's segments back)
+        g.path = None
+    diag = {k: v for k, v in res[2].items() if not _is_segments(v)}
+    diag["congruent_to"] = first.index
+    return ("ok", segs, diag)
+
+
 def _run_chunk(tasks: list[_Task]) -> list[tuple]:
     """Worker: one result per task (segments of views go back without their path)."""
     return [_run_task(t) for t in tasks]
@@ -481,13 +536,23 @@ def plan_spans(path: Path, limits: Limits, method: str, plan_span: PlanSpan, *,
                                plan_span, options))
         else:
             tasks.append(_Task(k, path, a, b, a, b, lim, method, plan_span, options))
+    first = _congruent_firsts(tasks) if REUSE_CONGRUENT else list(range(n))
+    own = [t for t in tasks if first[t.index] == t.index]
     bar = _Progress(n, method_label(method), progress)
     t0 = time.monotonic()
     try:
-        if workers == 1 or n < 2:
-            results = _serial(tasks, bar, time_limit)
+        if workers == 1 or len(own) < 2:
+            planned = _serial(own, bar, time_limit)
         else:
-            results = _pooled(tasks, workers, bar, time_limit, t0)
+            planned = _pooled(own, workers, bar, time_limit, t0)
+        by_index = {t.index: r for t, r in zip(own, planned, strict=True)}
+        results = []
+        for task in tasks:
+            rep = first[task.index]
+            results.append(by_index[rep] if rep == task.index
+                           else _congruent_result(tasks[rep], by_index[rep], task))
+            if rep != task.index:
+                bar.update(1)
     finally:
         bar.close()
     if splits(method) and isinstance(path, Composite):
