@@ -13,7 +13,7 @@ import re
 import numpy as np
 import pytest
 
-from feedplan import InvalidInputError, load_plan
+from feedplan import InvalidInputError, gcode, load_plan
 from feedplan.export import (
     FeedSpline,
     column_names,
@@ -164,10 +164,8 @@ def test_gcode_reads_with_the_package_reader(samples, tmp_path):
     np.testing.assert_allclose(feeds, ours, rtol=1e-12)
 
 
-@pytest.mark.xfail(reason="feedplan.gcode rejects the P word of G64 (valid LinuxCNC)",
-                   raises=InvalidInputError, strict=False)
 def test_gcode_with_g64_blending_reads_with_the_package_reader(samples):
-    gcode = pytest.importorskip("feedplan.gcode")
+    # (the export writes G64 P: the package's own reader takes it, as LinuxCNC does)
     moves, _ = gcode.interpret("\n".join(gcode_lines(samples)))
     assert len(moves) > 10
 
