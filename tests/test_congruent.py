@@ -104,11 +104,12 @@ def _span_times(plan):
     return np.diff([float(plan.t_at(u)) for u in edges])
 
 
-@pytest.mark.parametrize("method", ["ca", "cj", "auto"])
-def test_reused_spans_plan_as_their_own(method, monkeypatch):
+@pytest.mark.parametrize("method, workers", [("ca", 1), ("cj", 1), ("auto", 1), ("ca", 2)])
+def test_reused_spans_plan_as_their_own(method, workers, monkeypatch):
+    # (workers 2: the first spans planned in the pool, the copies here)
     path = _two_passes()
     lim = Limits(vmax=60.0, amax=800.0, jmax=None if method == "ca" else 2e4)
-    plan = feedplan.plan(path, lim, method=method, workers=1)
+    plan = feedplan.plan(path, lim, method=method, workers=workers)
     spans = plan.diagnostics["spans"]
     reused = [k for k, s in enumerate(spans) if "congruent_to" in s]
     # the second pass's curve and its straight run of two pieces reuse the first's
