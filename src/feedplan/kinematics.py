@@ -11,6 +11,7 @@ With s = du/dt, w = d2u/dt2, z = d3u/dt3 and primes d/du, for every axis k:
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -42,6 +43,40 @@ def axis_kinematics(path: Path, u, s, w, z, side: str = "right",
     jerk = x3 * s**3 + 3 * x2 * s * w + x1 * z
     feed = np.linalg.norm(x1, axis=1) * s[:, 0]
     return x0, vel, acc, jerk, feed
+
+
+@dataclass(frozen=True, eq=False)
+class SampleKinematics:
+    """The states and axis kinematics of samples of a plan, as the bounds read them.
+
+    Attributes
+    ----------
+    u, s, w, z : ndarray, shape (n,)
+        u and its time derivatives u-dot [1/s], u-ddot [1/s^2], u-dddot [1/s^3].
+    velocity, acceleration, jerk : ndarray, shape (n, dim)
+        Per axis [mm/s, mm/s^2, mm/s^3].
+    feed : ndarray, shape (n,)
+        |dr/dt| [mm/s].
+    derivs : ndarray, shape (4, n, dim), or None
+        ``path.derivatives(u)`` where the samples were taken on one side ("right").
+    """
+
+    u: np.ndarray
+    s: np.ndarray
+    w: np.ndarray
+    z: np.ndarray
+    velocity: np.ndarray
+    acceleration: np.ndarray
+    jerk: np.ndarray
+    feed: np.ndarray
+    derivs: np.ndarray | None = None
+
+    @classmethod
+    def of(cls, path: Path, u, s, w, z) -> SampleKinematics:
+        """The kinematics of states (u, s, w, z) on ``path`` (right side at a joint)."""
+        d = path.derivatives(np.atleast_1d(np.asarray(u, dtype=float)))
+        _, vel, acc, jerk, feed = axis_kinematics(path, u, s, w, z, derivs=d)
+        return cls(u, s, w, z, vel, acc, jerk, feed, d)
 
 
 def left_side_indices(plan: Any, t, u) -> np.ndarray:

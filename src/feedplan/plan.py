@@ -20,8 +20,10 @@ from ._batched.table import SegmentTable
 from ._files import output_path
 from .arcs import Segment, segment_from_dict
 from .chord_error import chord_errors_along
+from .constraints import AccelerationBound, AxisVelocityBound, FeedBound, JerkBound
 from .errors import InvalidInputError
 from .kinematics import (
+    SampleKinematics,
     axis_kinematics,
     kinematics_at,
     left_side_at_joints,
@@ -34,6 +36,12 @@ from .paths.io import path_from_dict, path_to_dict
 from .speed_caps import piece_feed_caps
 
 PLAN_FORMAT = "feedplan-plan/1"
+
+
+def _per_axis(peak: Any, ratios: np.ndarray) -> dict[str, float]:
+    """The peak (``np.max`` or ``np.nanmax``) of each column of ``ratios``, shape
+    (n, dim), by axis letter."""
+    return {axis_name(k): float(peak(ratios[:, k])) for k in range(ratios.shape[1])}
 
 
 @dataclass(frozen=True)
@@ -213,18 +221,17 @@ class Plan:
             # an FP_CA plan's z is infinite where its u-ddot jumps; see below for FP_CJ)
             _, vel, acc, jerk, feed = axis_kinematics(self.path, u, s, w, z)
             left_side_at_joints(self, ts, u, s, w, z, vel, acc, jerk, feed)
+        kin = SampleKinematics(u, s, w, z, vel, acc, jerk, feed)
         dim = self.path.dim
         out: dict[str, Any] = {}
         if self.limits.vmax is not None:
-            out["feed"] = float(np.max(feed) / self.limits.vmax)
+            out["feed"] = float(np.max(FeedBound(self.limits.vmax).ratios(self.path, kin)))
         V = self.limits.axis_velocity(dim)
         if V is not None:
-            out["velocity"] = {axis_name(k): float(np.max(np.abs(vel[:, k])) / V[k])
-                               for k in range(dim)}
+            out["velocity"] = _per_axis(np.max, AxisVelocityBound(V).axis_ratios(kin))
         A = self.limits.acceleration(dim)
         if A is not None:
-            out["acceleration"] = {axis_name(k): float(np.max(np.abs(acc[:, k])) / A[k])
-                                   for k in range(dim)}
+            out["acceleration"] = _per_axis(np.max, AccelerationBound(A).axis_ratios(kin))
         J = self.limits.jerk(dim)
         if J is not None and jerk_confined(self.method):
             # the jerk on interior points only: at a segment end on a VSC1 passage
@@ -236,8 +243,10 @@ class Plan:
             ui, si, wi, zi = self.state_at_time(ti)
             _, vel_i, acc_i, jerk_i, feed_i = axis_kinematics(self.path, ui, si, wi, zi)
             left_side_at_joints(self, ti, ui, si, wi, zi, vel_i, acc_i, jerk_i, feed_i)
-            out["jerk"] = {axis_name(k): float(np.nanmax(np.abs(jerk_i[:, k])) / J[k])
-                           for k in range(dim)}
+            kin_i = SampleKinematics(ui, si, wi, zi, vel_i, acc_i, jerk_i, feed_i)
+            out["jerk"] = _per_axis(np.nanmax, JerkBound(J).axis_ratios(kin_i))
+        # (the chord error here is the sagitta over delta, and the feed cap that of the
+        # piece on the side the sample belongs to: not the guard's ratios)
         left = left_side_indices(self, ts, u)
         if self.limits.chord_error is not None:
             assert self.limits.period is not None  # chord_error comes with period (Limits)

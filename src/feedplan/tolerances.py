@@ -22,6 +22,10 @@ DERIVATIVE_JUMP_RTOL = 1e-9
 #: Relative slack allowed on a limit by the planners' own bookkeeping (round-off only).
 LIMIT_RTOL = 1e-9
 
+#: Relative excess over a limit that the final guard refuses (every method), and the
+#: sampled check (:mod:`feedplan.checks`) with it.
+GUARD_RTOL = 1e-6
+
 #: Default tolerance of the independent verification (ratio to the limit).
 VERIFY_RTOL = 1e-6
 

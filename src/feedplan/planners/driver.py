@@ -34,7 +34,7 @@ import signal
 import sys
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -42,19 +42,15 @@ import numpy as np
 
 from ..arcs import Segment
 from ..blocks import span_source
+from ..checks import find_violation
+from ..constraints import Constraint, applicable, constraints_of
 from ..errors import InfeasibleError, InvalidInputError, TimeLimitError
-from ..kinematics import axis_kinematics
 from ..limits import Limits
 from ..methods import jerk_confined, method_label, piece_caps, splits
 from ..paths.base import Path
 from ..paths.composite import Composite
 from ..plan import Plan, chain
-from ..speed_caps import (
-    chord_feed_cap,
-    curvature_from_derivatives,
-    has_piece_caps,
-    joint_feed_caps,
-)
+from ..tolerances import GUARD_RTOL as GUARD_RTOL  # (re-exported: it was defined here)
 from ._view import SpanView, remap_segment
 
 #: Below this many spans the pool's start-up costs more than it saves.
@@ -65,8 +61,6 @@ SPANS_PER_TASK = 16
 MAX_WORKERS = 8
 #: Seconds between plain progress lines (stderr not a terminal); none before that.
 PROGRESS_PERIOD = 5.0
-#: Relative excess over a limit that the final guard refuses (every method).
-GUARD_RTOL = 1e-6
 #: plan each set of congruent spans of a composite once (:func:`_congruent_firsts`) and
 #: reuse the plan, guarded, on the others
 REUSE_CONGRUENT = True
@@ -176,19 +170,24 @@ class _Task:
 
 # ===================================================================== guard
 def _guard(path: Path, limits: Limits, segs: list, method: str, u_a: float, u_b: float,
-           to_u: Callable[[float], float] | None = None) -> None:
+           to_u: Callable[[float], float] | None = None,
+           extra: Sequence[Constraint] = ()) -> None:
     """The last line of defence, for every method: a span plan must start and end at
     rest, cover [u_a, u_b] with u increasing and time advancing (for a jerk-confined
     method with u-ddot continuous and zero at rest), and respect the feed,
     per-axis velocity, chord error (its feed cap at the path's curvature), per-piece
     feed cap and acceleration bounds (and for a jerk-confined method the jerk bound) on
-    a dense sample of its closed forms. Anything else raises InfeasibleError; a
-    limit-breaking plan is never returned.
+    a dense sample of its closed forms (:func:`feedplan.checks.find_violation` with
+    :func:`feedplan.constraints.constraints_of`). Anything else raises InfeasibleError;
+    a limit-breaking plan is never returned.
 
     ``to_u`` maps ``path``'s parameter to the one reported (a view's to its program's).
+    ``extra``: further bounds (:class:`~feedplan.constraints.Constraint`), checked after
+    the limits' own; a ``jerk_only`` one only for a jerk-confined method.
     """
     name = method_label(method)
     U = to_u or (lambda x: x)
+    jc = jerk_confined(method)
 
     def refuse(why: str, u: float) -> None:
         raise InfeasibleError(f"{name}: refusing the plan of span [{U(u_a):.6g}, "
@@ -212,7 +211,7 @@ def _guard(path: Path, limits: Limits, segs: list, method: str, u_a: float, u_b:
         if abs(b.start.s - a.end.s) > 1e-6 * s_ref or abs(b.u_start - a.u_end) > 1e-9:
             refuse(f"u-dot jumps from {a.end.s:.6g} to {b.start.s:.6g} at u = "
                    f"{U(b.u_start):.6g}", b.u_start)
-    if jerk_confined(method):  # a jump of u-ddot is an unbounded jerk between samples
+    if jc:  # a jump of u-ddot is an unbounded jerk between samples
         w_ref = max(max(abs(g.start.w), abs(g.end.w)) for g in segs) + 1e-300
         for a, b in zip(segs[:-1], segs[1:], strict=True):
             if abs(b.start.w - a.end.w) > 1e-5 * w_ref:
@@ -231,42 +230,10 @@ def _guard(path: Path, limits: Limits, segs: list, method: str, u_a: float, u_b:
             if np.isfinite(exact) and abs(exact - stored) > 1e-6 * s_ref:
                 refuse(f"{g.control} starts or ends at u-dot {exact:.6g}, not at its stored "
                        f"{stored:.6g} (a jump)", where)
-    A = limits.acceleration(path.dim)
-    J = limits.jerk(path.dim) if jerk_confined(method) else None
-    V_axis = limits.axis_velocity(path.dim)
-    pieces = has_piece_caps(path)
-    for g in segs:
-        if g.duration <= 0:
-            continue
-        frac = abs(g.u_end - g.u_start) / max(u_b - u_a, 1e-300)
-        n = int(np.clip(2000 * frac, 17, 2001))
-        tt = g.t_start + g.duration * np.linspace(1e-4, 1 - 1e-4, n)
-        u, sd, w, z = g.state(tt)
-        if np.any(np.diff(u) < -1e-12):
-            refuse(f"u decreases inside {g.control}", g.u_start)
-        with np.errstate(invalid="ignore", over="ignore"):
-            _, vel, acc, jerk, feed = axis_kinematics(path, u, sd, w, z)
-            checks = []
-            if limits.vmax is not None:
-                checks.append(("feed", feed / limits.vmax))
-            if V_axis is not None:
-                checks.append(("axis velocity", np.max(np.abs(vel) / V_axis[None, :], axis=1)))
-            if limits.chord_error is not None and limits.period is not None:
-                d = path.derivatives(u)
-                cap = chord_feed_cap(curvature_from_derivatives(d[1], d[2]),
-                                     limits.chord_error, limits.period)
-                checks.append(("chord error feed cap", feed / cap))
-            if pieces:
-                checks.append(("piece feed cap (F)", feed / joint_feed_caps(path, u)))
-        if A is not None:
-            checks.append(("acceleration", np.max(np.abs(acc) / A[None, :], axis=1)))
-        if J is not None:
-            checks.append(("jerk", np.max(np.abs(jerk) / J[None, :], axis=1)))
-        for what, r in checks:
-            worst = float(np.nanmax(r)) if np.any(np.isfinite(r)) else np.inf
-            if not np.isfinite(worst) or worst > 1 + GUARD_RTOL:
-                refuse(f"{what} reaches {worst:.6g} x its bound on {g.control} at u in "
-                       f"[{U(g.u_start):.6g}, {U(g.u_end):.6g}]", g.u_start)
+    bounds = [*constraints_of(limits, path, jc), *applicable(extra, jc)]
+    v = find_violation(path, segs, bounds, u_a, u_b, to_u)
+    if v is not None:
+        refuse(v.why, v.u)
 
 
 # ===================================================================== one span
