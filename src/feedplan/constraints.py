@@ -58,7 +58,8 @@ class Constraint(Protocol):
 
     def ratios(self, path: Path, kin: SampleKinematics) -> np.ndarray:
         """The quantity over its bound per sample, shape (n,); > 1 breaks the bound,
-        NaN where the quantity is undefined (0/0 on a passage), ignored by the check."""
+        NaN where the quantity is undefined (0/0 on a passage): the check passes over
+        those samples, and refuses a segment where no sample is finite."""
         ...
 
 
