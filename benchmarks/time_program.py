@@ -1,0 +1,39 @@
+"""Planning CPU time of one G-code program with the default method, median of repeats.
+
+Plans the program (read with ``cutter_compensation="ignore"``) ``--repeat`` times in
+this process with ``workers=1`` and prints the median and each run's CPU time and the
+plan's total time. Run it on two source trees alternately to compare them on the same
+machine at the same time (the machines are noisy: alternate, and report both):
+
+    PYTHONPATH=<tree>/src .venv/bin/python benchmarks/time_program.py PROGRAM [--repeat 3]
+
+Limits V = 100 mm/s, A = 1000 mm/s^2, J = 2e4 mm/s^3 (those of ``bench_programs.py``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+
+import feedplan
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("program")
+    ap.add_argument("--repeat", type=int, default=3)
+    args = ap.parse_args()
+    prog = feedplan.read_gcode(args.program, cutter_compensation="ignore")
+    limits = feedplan.Limits(100.0, 1000.0, 2e4)
+    times = []
+    for _ in range(args.repeat):
+        c0 = time.process_time()
+        plan = feedplan.plan_program(prog, limits, workers=1, progress=False)
+        times.append(time.process_time() - c0)
+    print(f"{feedplan.__file__}: median {statistics.median(times):.3f} s CPU "
+          f"({', '.join(f'{t:.2f}' for t in times)}); total time {plan.total_time:.9f} s")
+
+
+if __name__ == "__main__":
+    main()
