@@ -194,6 +194,40 @@ def test_an_lp_the_dual_simplex_leaves_without_a_status_is_solved_by_the_primal(
     assert prof.time >= path.length / lim.vmax
 
 
+def test_a_stall_that_moves_under_the_gradient_is_planned_with_relative_weights(monkeypatch):
+    # pcb2gcode's spans of short blends: under the station time's gradient the first LP's
+    # vertex stops u-dot at a station, and lowering that station's reference only moves
+    # the stall on. Here every first LP with the gradient's weights (the smallest
+    # weight is not 1 / a_ref) is made to stall at one station: the relative weights
+    # -1 / a_ref must plan the span (the stalls stop at the first such LP), and without
+    # them it is refused
+    solve = _lp_core._LP.solve
+
+    def stalling(self, cost_a, aref, bref=None, box=_lp_core._INF):
+        a, b = solve(self, cost_a, aref, bref, box)
+        inner = slice(1, aref.size - 1)
+        if np.allclose(cost_a[inner], -(1 / aref[inner]) / np.max(1 / aref[inner])):
+            RELATIVE.append(self.count)
+        if not RELATIVE:
+            STALLS.append(self.count)
+            a = a.copy()
+            a[aref.size // 2] = 0.0
+        return a, b
+
+    STALLS: list[int] = []
+    RELATIVE: list[int] = []
+    monkeypatch.setattr(_lp_core._LP, "solve", stalling)
+    prof = optimize_span(EX1, EX1_LIMITS, stations=60)
+    assert len(STALLS) == _lp_core.FIRST_TRIES and RELATIVE  # (all five stalled)
+    assert np.all(prof.sd2[1:-1] > 0)
+    assert max(station_ratios(EX1, EX1_LIMITS, prof).values()) <= 1 + 1e-9
+    STALLS.clear()
+    RELATIVE.clear()
+    monkeypatch.setattr(_lp_core, "RELATIVE_TRIES", 0)
+    with pytest.raises(InfeasibleError, match="no profile with u-dot > 0"):
+        optimize_span(EX1, EX1_LIMITS, stations=60)
+
+
 def test_coarse_level_is_graded_coarsely():
     # the same helix with J_y = J_x (a problem of the default method's large profile):
     # graded at the fine level's 1.08 its coarse grid was 349 stations, on which the first

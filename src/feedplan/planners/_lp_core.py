@@ -72,6 +72,13 @@ from ..errors import InfeasibleError, InvalidInputError
 from ..paths.primitives import Line, _Circular
 from ..speed_caps import path_sd2_cap
 
+#: first LPs of a level with the station time's gradient as the objective, each after a
+#: stall (u-dot = 0 at a station) with the stalled stations' reference lowered tenfold
+FIRST_TRIES = 5
+#: then first LPs with the relative weights -1 / a_ref (from the first reference again):
+#: on pcb2gcode's spans of short G64 blends the stall moved from station to station
+#: under the gradient (65 of its 68 failed planning tasks); these planned 11 of 13
+RELATIVE_TRIES = 5
 #: stations of the default (fine) grid
 DEFAULT_STATIONS = 301
 #: stations of the coarse grid solved first (placement and first reference)
@@ -866,8 +873,19 @@ def _iterate(model: _Model, aref: np.ndarray, tol: float, max_iter: int,
     aref[1:-1] = np.maximum(aref[1:-1], floor)
     # first LP: its solution is feasible for the true rows whatever aref is (the inner
     # set of any positive aref holds only true-feasible points)
-    for _ in range(5):
-        g = model.grad(aref)
+    # (a station whose reference lies far above its neighbours' weighs little in the
+    # gradient, and the LP's vertex may put u-dot = 0 there: such a station's reference
+    # is lowered; where the stall only moves on, the relative weights -1 / a_ref follow,
+    # from the first reference, under which no station is free to stop)
+    start = aref.copy()
+    for k in range(FIRST_TRIES + RELATIVE_TRIES):
+        if k < FIRST_TRIES:
+            g = model.grad(aref)
+        else:
+            if k == FIRST_TRIES:
+                aref = start.copy()
+            g = np.zeros(aref.size)
+            g[1:n] = -1.0 / aref[1:n]
         a, b = lp.solve(g / np.max(np.abs(g)), aref, bref,
                         box=TRUST_BOX if bref is not None else _INF)
         if np.all(a[1:n] > 0):
