@@ -199,8 +199,8 @@ def test_a_stall_that_moves_under_the_gradient_is_planned_with_relative_weights(
     # vertex stops u-dot at a station, and lowering that station's reference only moves
     # the stall on. Here every first LP with the gradient's weights (the smallest
     # weight is not 1 / a_ref) is made to stall at one station: the relative weights
-    # -1 / a_ref must plan the span (the stalls stop at the first such LP), and without
-    # them it is refused
+    # -1 / a_ref (``relative``, the planner's third try) must plan the span (the stalls
+    # stop at the first such LP), and without them it is refused
     solve = _lp_core._LP.solve
 
     def stalling(self, cost_a, aref, bref=None, box=_lp_core._INF):
@@ -217,15 +217,15 @@ def test_a_stall_that_moves_under_the_gradient_is_planned_with_relative_weights(
     STALLS: list[int] = []
     RELATIVE: list[int] = []
     monkeypatch.setattr(_lp_core._LP, "solve", stalling)
-    prof = optimize_span(EX1, EX1_LIMITS, stations=60)
+    prof = optimize_span(EX1, EX1_LIMITS, stations=60, relative=True)
     assert len(STALLS) == _lp_core.FIRST_TRIES and RELATIVE  # (all five stalled)
     assert np.all(prof.sd2[1:-1] > 0)
     assert max(station_ratios(EX1, EX1_LIMITS, prof).values()) <= 1 + 1e-9
     STALLS.clear()
     RELATIVE.clear()
-    monkeypatch.setattr(_lp_core, "RELATIVE_TRIES", 0)
     with pytest.raises(InfeasibleError, match="no profile with u-dot > 0"):
-        optimize_span(EX1, EX1_LIMITS, stations=60)
+        optimize_span(EX1, EX1_LIMITS, stations=60)  # (relative=False: the first tries only)
+    assert not RELATIVE
 
 
 def test_coarse_level_is_graded_coarsely():

@@ -75,9 +75,10 @@ from ..speed_caps import path_sd2_cap
 #: first LPs of a level with the station time's gradient as the objective, each after a
 #: stall (u-dot = 0 at a station) with the stalled stations' reference lowered tenfold
 FIRST_TRIES = 5
-#: then first LPs with the relative weights -1 / a_ref (from the first reference again):
-#: on pcb2gcode's spans of short G64 blends the stall moved from station to station
-#: under the gradient (65 of its 68 failed planning tasks); these planned 11 of 13
+#: then, where the caller asks (``relative``; the planner's last try of a span), first
+#: LPs with the relative weights -1 / a_ref (from the first reference again): on
+#: pcb2gcode's spans of short G64 blends the stall moved from station to station under
+#: the gradient (65 of its 68 failed planning tasks); these planned 11 of 13
 RELATIVE_TRIES = 5
 #: stations of the default (fine) grid
 DEFAULT_STATIONS = 301
@@ -862,7 +863,8 @@ def _line_search(model: _Model, a: np.ndarray, d: np.ndarray) -> float:
 
 
 def _iterate(model: _Model, aref: np.ndarray, tol: float, max_iter: int,
-             bref: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, list[float], _LP]:
+             bref: np.ndarray | None = None, relative: bool = False
+             ) -> tuple[np.ndarray, np.ndarray, list[float], _LP]:
     """The sequence of LPs and line searches from the linearization point ``aref``
     (``bref``, when given, selects the rows of the first LP)."""
     lp = _LP(model)
@@ -875,10 +877,10 @@ def _iterate(model: _Model, aref: np.ndarray, tol: float, max_iter: int,
     # set of any positive aref holds only true-feasible points)
     # (a station whose reference lies far above its neighbours' weighs little in the
     # gradient, and the LP's vertex may put u-dot = 0 there: such a station's reference
-    # is lowered; where the stall only moves on, the relative weights -1 / a_ref follow,
-    # from the first reference, under which no station is free to stop)
+    # is lowered; where the stall only moves on, with ``relative`` the relative weights
+    # -1 / a_ref follow, from the first reference, under which no station is free to stop)
     start = aref.copy()
-    for k in range(FIRST_TRIES + RELATIVE_TRIES):
+    for k in range(FIRST_TRIES + (RELATIVE_TRIES if relative else 0)):
         if k < FIRST_TRIES:
             g = model.grad(aref)
         else:
@@ -936,7 +938,8 @@ def _polish(model: _Model, a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np
 
 def optimize_span(path: Any, limits: Any, u_a: float = 0.0, u_b: float = 1.0, *,
                   stations: Any = None, tol: float = DEFAULT_TOL,
-                  max_iter: int = DEFAULT_MAX_ITER, corners: bool = False) -> StationProfile:
+                  max_iter: int = DEFAULT_MAX_ITER, corners: bool = False,
+                  relative: bool = False) -> StationProfile:
     """Time-optimal station profile of the span [u_a, u_b], from rest to rest.
 
     Parameters
@@ -962,6 +965,9 @@ def optimize_span(path: Any, limits: Any, u_a: float = 0.0, u_b: float = 1.0, *,
         Give every corner blend and the pieces beside it at least PIECE_INTERVALS
         station intervals (the second try of :func:`~feedplan.planners.lp.plan_span`
         where the first fails).
+    relative : bool
+        Where the first LPs of a level stall under the gradient, try RELATIVE_TRIES more
+        with the relative weights -1 / a_ref (the planner's third try).
 
     Returns
     -------
@@ -999,14 +1005,15 @@ def optimize_span(path: Any, limits: Any, u_a: float = 0.0, u_b: float = 1.0, *,
         uc = _place(path, ua, ub, min(COARSE_STATIONS, count), rest, corners,
                     COARSE_GRADING_RATIO)
         mc = _Model(path, limits, uc)
-        ac, bc, _, lpc = _iterate(mc, _rough(mc), max(tol, COARSE_TOL), max_iter)
+        ac, bc, _, lpc = _iterate(mc, _rough(mc), max(tol, COARSE_TOL), max_iter,
+                                  relative=relative)
         total += lpc.count
         if limits.jerk(dim) is not None:
             rest = _rest_from_profile(uc, ac, bc)
         u = _place(path, ua, ub, count, rest, corners)
         aref, bref = np.interp(u, uc, ac), np.interp(u, uc, bc)
     model = _Model(path, limits, u)
-    a, b, hist, lp = _iterate(model, aref, tol, max_iter, bref)
+    a, b, hist, lp = _iterate(model, aref, tol, max_iter, bref, relative)
     total += lp.count
     a, b = _polish(model, a, b)
     a[0] = a[-1] = b[0] = b[-1] = 0.0

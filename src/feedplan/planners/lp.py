@@ -113,7 +113,8 @@ def plan_span(path: Path, limits: Limits, u_a: float, u_b: float,
         ``end_m`` (their durations, as T u-dot / du at the far station),
         ``tightened`` (rounds of local tightening solved) and ``corner_stations``
         (True where the first try failed and the second filled in stations at the
-        corner blends).
+        corner blends) and ``relative_weights`` (True where both failed and the third
+        planned with the first LPs' relative weights).
 
     Raises
     ------
@@ -126,13 +127,19 @@ def plan_span(path: Path, limits: Limits, u_a: float, u_b: float,
     try:
         profile = optimize_span(path, limits, u_a, u_b, **opts)
         segs, info = certify(path, limits, profile)
-        corners = False
+        corners = relative = False
     except InfeasibleError:
         # once more with stations filled in at the corner blends (G64 chains of short
-        # blends between lines, where the density leaves a blend without stations)
-        profile = optimize_span(path, limits, u_a, u_b, corners=True, **opts)
-        segs, info = certify(path, limits, profile)
-        corners = True
+        # blends between lines, where the density leaves a blend without stations); and
+        # where that fails too, the first LPs' relative weights on the density's stations
+        try:
+            profile = optimize_span(path, limits, u_a, u_b, corners=True, **opts)
+            segs, info = certify(path, limits, profile)
+            corners, relative = True, False
+        except InfeasibleError:
+            profile = optimize_span(path, limits, u_a, u_b, relative=True, **opts)
+            segs, info = certify(path, limits, profile)
+            corners, relative = False, True
     rounds = 0
     slow = np.ones(profile.u.size)
     while rounds < TIGHTEN_ROUNDS and info["lambda"] > 1 + TIGHTEN_TOL:
@@ -157,5 +164,5 @@ def plan_span(path: Path, limits: Limits, u_a: float, u_b: float,
             "time_unscaled": float(info["time_unscaled"]), "lambda": float(info["lambda"]),
             "end_intervals": tuple(e.k for e in info["ends"]),
             "end_m": tuple(e.m for e in info["ends"]), "tightened": rounds,
-            "corner_stations": corners}
+            "corner_stations": corners, "relative_weights": relative}
     return segs, diag
