@@ -267,9 +267,10 @@ def _congruent_firsts(tasks: list[_Task]) -> list[int]:
     for task in tasks:
         view = task.path
         key = view.congruence_key() if isinstance(view, SpanView) else None
-        if key is None or not isinstance(view, SpanView):
+        if key is None:
             out.append(task.index)
             continue
+        assert isinstance(view, SpanView)  # (only a view has a key here)
         lay = view.layout()
         known = groups.setdefault((key, repr(task.limits)), [])
         match = next((i for i, other in known

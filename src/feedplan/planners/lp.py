@@ -33,6 +33,8 @@ OPTIONS = ("stations", "tol", "max_iter")
 TIGHTEN_TOL = 2e-4
 #: most such rounds (each one more LP sequence on the same stations and a certificate)
 TIGHTEN_ROUNDS = 3
+#: the optimizer's tries of a span, in order, each where the one before failed
+TRIES: tuple[dict[str, bool], ...] = ({}, {"corners": True}, {"relative": True})
 
 
 def check_options(options: dict[str, Any], who: str = "LP") -> dict[str, Any]:
@@ -124,22 +126,19 @@ def plan_span(path: Path, limits: Limits, u_a: float, u_b: float,
         The station profile stalls inside or cannot be certified.
     """
     opts = check_options(options)
-    try:
-        profile = optimize_span(path, limits, u_a, u_b, **opts)
-        segs, info = certify(path, limits, profile)
-        corners = relative = False
-    except InfeasibleError:
-        # once more with stations filled in at the corner blends (G64 chains of short
-        # blends between lines, where the density leaves a blend without stations); and
-        # where that fails too, the first LPs' relative weights on the density's stations
+    # where a try fails: once more with stations filled in at the corner blends (G64
+    # chains of short blends between lines, where the density leaves a blend without
+    # stations); where that fails too, the first LPs' relative weights on the density's
+    # stations. The last try's failure is the span's.
+    for k, how in enumerate(TRIES):
         try:
-            profile = optimize_span(path, limits, u_a, u_b, corners=True, **opts)
+            profile = optimize_span(path, limits, u_a, u_b, **how, **opts)
             segs, info = certify(path, limits, profile)
-            corners, relative = True, False
+            break
         except InfeasibleError:
-            profile = optimize_span(path, limits, u_a, u_b, relative=True, **opts)
-            segs, info = certify(path, limits, profile)
-            corners, relative = False, True
+            if k == len(TRIES) - 1:
+                raise
+    corners, relative = how.get("corners", False), how.get("relative", False)
     rounds = 0
     slow = np.ones(profile.u.size)
     while rounds < TIGHTEN_ROUNDS and info["lambda"] > 1 + TIGHTEN_TOL:
