@@ -14,8 +14,10 @@ from __future__ import annotations
 
 import argparse
 import time
+from pathlib import Path
 
 import numpy as np
+from bench_programs import LIMITS, read
 
 import feedplan
 from feedplan.planners import driver
@@ -32,8 +34,8 @@ def main() -> None:
     ap.add_argument("program")
     ap.add_argument("--workers", type=int, default=1)
     args = ap.parse_args()
-    prog = feedplan.read_gcode(args.program, cutter_compensation="ignore")
-    limits = feedplan.Limits(100.0, 1000.0, 2e4)
+    prog, _ = read(Path(args.program))
+    limits = LIMITS
     plans = {}
     for reuse in (True, False):
         driver.REUSE_CONGRUENT = reuse

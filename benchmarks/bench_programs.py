@@ -48,6 +48,10 @@ def generator(path: Path, text: str) -> str:
     return "unknown"
 
 
+#: the machine of every program benchmark (the other program scripts import it)
+LIMITS = feedplan.Limits(100.0, 1000.0, 2e4)
+
+
 def read(path: Path, **kw: object) -> tuple[feedplan.GcodeProgram, str]:
     """The program as a user reads it; cutter compensation, which is refused by
     default, is then ignored (the programmed path planned), and the name says so."""
@@ -82,7 +86,7 @@ def main() -> None:
     files.sort(key=lambda p: p.stat().st_size)  # small programs first
     if not files:
         raise SystemExit(f"no programs under {root}/{{{args.dirs}}}")
-    limits = feedplan.Limits(100.0, 1000.0, 2e4)
+    limits = LIMITS
     print(f"V = 100 mm/s, A = 1000 mm/s^2, J = 2e4 mm/s^3; method {args.method}; "
           f"workers {args.workers}\n")
     print("| program | generator | blocks | pieces | stops | read [s] | spans (reused) "

@@ -15,6 +15,9 @@ from __future__ import annotations
 import argparse
 import collections
 import time
+from pathlib import Path
+
+from bench_programs import LIMITS, read
 
 import feedplan
 from feedplan.planners import driver
@@ -24,8 +27,8 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("program")
     args = ap.parse_args()
-    prog = feedplan.read_gcode(args.program, cutter_compensation="ignore")
-    limits = feedplan.Limits(100.0, 1000.0, 2e4)
+    prog, _ = read(Path(args.program))
+    limits = LIMITS
     run_task = driver._run_task
     tasks: list[dict] = []
 

@@ -1,6 +1,6 @@
 """Planning CPU time of one G-code program with the default method, median of repeats.
 
-Plans the program (read with ``cutter_compensation="ignore"``) ``--repeat`` times in
+Plans the program (read as ``bench_programs.py`` reads it) ``--repeat`` times in
 this process with ``workers=1`` and prints the median and each run's CPU time and the
 plan's total time. Run it on two source trees alternately to compare them on the same
 machine at the same time (the machines are noisy: alternate, and report both):
@@ -15,6 +15,9 @@ from __future__ import annotations
 import argparse
 import statistics
 import time
+from pathlib import Path
+
+from bench_programs import LIMITS, read
 
 import feedplan
 
@@ -24,8 +27,8 @@ def main() -> None:
     ap.add_argument("program")
     ap.add_argument("--repeat", type=int, default=3)
     args = ap.parse_args()
-    prog = feedplan.read_gcode(args.program, cutter_compensation="ignore")
-    limits = feedplan.Limits(100.0, 1000.0, 2e4)
+    prog, _ = read(Path(args.program))
+    limits = LIMITS
     times = []
     for _ in range(args.repeat):
         c0 = time.process_time()
