@@ -112,7 +112,9 @@ def run_case(name, path, lim, args, peers: dict) -> dict:
         except Exception as exc:  # noqa: BLE001 - reported in the notes
             row["shoot_error"] = f"{type(exc).__name__}: {exc}"
     row["lp"] = bench_lp_core.convergence_row(path, lim, args.auto_repeats)
-    if args.t_star:
+    if args.t_star == "recorded":
+        row["T_star"], row["T_star_err"] = T_STAR_RECORDED.get(name, (None, None))
+    elif args.t_star:
         pass  # read from the file when the report is written (it may still be computing)
     elif peers.get("casadi") and not args.quick:
         from feedplan.reference import collocation_optimum
@@ -245,7 +247,9 @@ def ca_section(rows, args) -> list[str]:
 
 def default_section(rows, args) -> list[str]:
     src = "computed in this run"
-    if args.t_star:
+    if args.t_star == "recorded":
+        src = "the suite's recorded optimum (`suite.T_STAR_RECORDED`), not computed again"
+    elif args.t_star:
         src = "computed by `benchmarks/suite.py --t-star` in a second process beside this run"
     if args.quick:
         src = "the last full report's (`suite.T_STAR_RECORDED`)"
@@ -498,6 +502,19 @@ def _read_t_star(rows, file: str) -> None:
             r["opt_error"] = f"not in {file}: T* is the recorded one (suite.T_STAR_RECORDED)"
 
 
+#: the line after which REPORT.md holds sections measured by other scripts (each names its
+#: command); a run of this script writes everything above it and keeps what follows
+KEPT_MARK = ("<!-- Sections below: measured by other scripts of benchmarks/; "
+             "run_all.py keeps them. -->")
+
+
+def kept_sections(report: FsPath) -> str:
+    """The part of an existing report from ``KEPT_MARK`` on ("" without one)."""
+    old = report.read_text() if report.exists() else ""
+    at = old.find(KEPT_MARK)
+    return "" if at < 0 else "\n" + old[at:]
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true",
@@ -510,7 +527,8 @@ def main() -> None:
                     help=f"repeats of copp-py at {PEER_N} stations")
     ap.add_argument("--t-star", default=None,
                     help="take T* from this JSON file (written by `suite.py --t-star FILE` "
-                         "in another process) instead of computing it here")
+                         "in another process) instead of computing it here; 'recorded': "
+                         "the suite's recorded T* (suite.T_STAR_RECORDED)")
     ap.add_argument("--from-rows", default=None,
                     help=f"write the report from the measurements of an earlier run "
                          f"(it saves them to {ROWS_FILE.relative_to(HERE.parent)})")
@@ -555,11 +573,12 @@ def main() -> None:
         ROWS_FILE.parent.mkdir(exist_ok=True)
         with open(ROWS_FILE, "wb") as fh:
             pickle.dump((info, rows, lengths, zig), fh)
-    if args.t_star:
+    if args.t_star and args.t_star != "recorded":
         _read_t_star(rows, args.t_star)
     text = "\n".join(header(args, info) + default_section(rows, args)
                      + convergence_section(rows) + peer_section(rows)
                      + length_section(lengths, zig) + ca_section(rows, args)) + "\n"
+    text += kept_sections(FsPath(args.out))
     FsPath(args.out).write_text(text)
     print(text)
     print(f"written to {args.out}")
