@@ -205,8 +205,8 @@ def header(args, info: dict) -> list[str]:
     return [
         "# feedplan benchmark report",
         "",
-        f"Written by `benchmarks/run_all.py{' --quick' if args.quick else ''}` "
-        f"(`make bench`) on {info['date']} UTC at commit {commit}"
+        f"Written by `benchmarks/run_all.py{info['options']}` "
+        f"(`make bench` runs it without options) on {info['date']} UTC at commit {commit}"
         f"{' (plus uncommitted edits)' if dirty else ''}; {', '.join(_versions())}; "
         f"{platform.machine()}, {os.cpu_count()} cores shared with other work. Machine load "
         f"(1-minute load average): {info['load_start']} at the start, {info['load_end']} at "
@@ -218,6 +218,23 @@ def header(args, info: dict) -> list[str]:
         f"(default method, LP), {args.cj_repeats} (FP_CJ unbudgeted), {args.fine_repeats} "
         f"(copp-py {PEER_N}: 13–100 s per run).",
     ]
+
+
+#: the defaults of the measuring options (``make bench`` runs with these)
+DEFAULTS = {"--repeats": 5, "--auto-repeats": 3, "--cj-repeats": 1, "--fine-repeats": 3}
+
+
+def _options(args) -> str:
+    """The measuring options of this run as they were given (not --out, --from-rows)."""
+    given = []
+    for flag, value in (("--quick", args.quick), ("--repeats", args.repeats),
+                        ("--auto-repeats", args.auto_repeats), ("--cj-repeats", args.cj_repeats),
+                        ("--fine-repeats", args.fine_repeats), ("--t-star", args.t_star)):
+        if value is True:
+            given.append(flag)
+        elif value not in (False, None) and value != DEFAULTS.get(flag):
+            given.append(f"{flag} {value}")
+    return "".join(" " + g for g in given)
 
 
 def ca_section(rows, args) -> list[str]:
@@ -520,10 +537,10 @@ def main() -> None:
     ap.add_argument("--quick", action="store_true",
                     help="first two cases, no collocation (T* recorded), FP_CJ once, coarser "
                          "toppra limit, copy counts 1, 2, 4, zig-zag to 100 spans")
-    ap.add_argument("--repeats", type=int, default=5)
-    ap.add_argument("--auto-repeats", type=int, default=3)
-    ap.add_argument("--cj-repeats", type=int, default=1)
-    ap.add_argument("--fine-repeats", type=int, default=3,
+    ap.add_argument("--repeats", type=int, default=DEFAULTS["--repeats"])
+    ap.add_argument("--auto-repeats", type=int, default=DEFAULTS["--auto-repeats"])
+    ap.add_argument("--cj-repeats", type=int, default=DEFAULTS["--cj-repeats"])
+    ap.add_argument("--fine-repeats", type=int, default=DEFAULTS["--fine-repeats"],
                     help=f"repeats of copp-py at {PEER_N} stations")
     ap.add_argument("--t-star", default=None,
                     help="take T* from this JSON file (written by `suite.py --t-star FILE` "
@@ -534,6 +551,7 @@ def main() -> None:
                          f"(it saves them to {ROWS_FILE.relative_to(HERE.parent)})")
     ap.add_argument("--out", default=str(HERE / "REPORT.md"))
     args = ap.parse_args()
+    options = _options(args)  # as given (--quick lowers the repeats below)
     if args.quick:
         args.repeats, args.fine_repeats = min(args.repeats, 3), 1
     peers: dict = {}
@@ -558,8 +576,9 @@ def main() -> None:
     if args.from_rows:
         with open(args.from_rows, "rb") as fh:
             info, rows, lengths, zig = pickle.load(fh)
+        info.setdefault("options", options)
     else:
-        info = {"tree": _tree_state(), "load_start": load(),
+        info = {"tree": _tree_state(), "load_start": load(), "options": options,
                 "date": f"{datetime.datetime.now(datetime.UTC):%Y-%m-%d %H:%M}"}
         t0 = time.perf_counter()
         cases = suite()[:2] if args.quick else suite()
