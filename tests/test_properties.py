@@ -558,7 +558,7 @@ def test_cj_helix_landing_keeps_u_ddot_continuous():
     # located minimum of the margin to it, whose place is known to the square root of
     # round-off only; this plan's u-ddot jumped there by 1.7e-6 of its largest value
     # (x's acceleration by 2.1e-6 of A_x), over the check's 1e-6. The landing is now cut
-    # at the simple zero of the difference of the u-dot slopes (cj._tangent_landing)
+    # at the simple zero of the difference of the u-dot slopes (cj.touch._tangent_landing)
     spec = ("helix", 1.9, 0.0, 2.635359252361413, -2.277258)
     lspec = (14.09940109211244, (113.71327722159381, 6965.635182967187, 100.0),
              (189046.53743219157, 185133.1782602998, 8959.009178292545))
