@@ -11,9 +11,12 @@ Prints, as the median of ``--repeat`` runs: read (``feedplan.read_gcode``), plan
 (``feedplan.plan``, method ``"ca"``, default workers), sample (``feedplan.sample`` at
 its default period) and verify (``feedplan.verify`` at its default grid), and once
 the command ``feedplan verify PLAN.json`` (a subprocess: start-up, reading the plan
-JSON and verifying). The plan JSON is written under ``--out``.
+JSON and verifying). The plan JSON is written under ``--out``; ``--load PLAN.json``
+samples and verifies such a plan instead of reading and planning (to time the evaluation
+of one plan under two versions of the code, without planning it again in each).
 
     .venv/bin/python benchmarks/bench_verify_program.py [--generated 5000] [--repeat 3]
+    .venv/bin/python benchmarks/bench_verify_program.py --load out/bench_verify_program/plan.json
 """
 
 from __future__ import annotations
@@ -60,12 +63,21 @@ def main() -> None:
                     help="plan a generated N-piece contour instead of --file")
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--out", default="out/bench_verify_program", help="folder of the plan JSON")
+    ap.add_argument("--load", metavar="PLAN.json",
+                    help="sample and verify this plan (from an earlier run's --out) instead "
+                         "of reading and planning")
     args = ap.parse_args()
-    t_read, prog = timed(lambda: read(args), args.repeat)
-    name = f"generated {args.generated}-piece contour" if args.generated else Path(args.file).name
-    print(f"{name}: {prog!r}")
-    t_plan, plan = timed(lambda: feedplan.plan(prog, LIMITS, "ca", progress=False),
-                         args.repeat)
+    if args.load:
+        t_read = t_plan = float("nan")
+        plan = feedplan.load_plan(args.load)
+        print(f"{args.load}: {plan.path!r}")
+    else:
+        t_read, prog = timed(lambda: read(args), args.repeat)
+        name = (f"generated {args.generated}-piece contour" if args.generated
+                else Path(args.file).name)
+        print(f"{name}: {prog!r}")
+        t_plan, plan = timed(lambda: feedplan.plan(prog, LIMITS, "ca", progress=False),
+                             args.repeat)
     c = feedplan.cycle_time(plan)
     print(f"plan: {len(plan.segments):,} segments, {len(plan.stops) - 1:,} spans, "
           f"{c}")
@@ -84,8 +96,10 @@ def main() -> None:
     print(f"\nmedians of {args.repeat} runs [s]:")
     print(f"  read    {t_read:8.2f}")
     print(f"  plan    {t_plan:8.2f}  (FP_CA, workers default)")
-    print(f"  sample  {t_sample:8.2f}  ({len(smp):,} samples at 1e-3 s)")
-    print(f"  verify  {t_verify:8.2f}  ({grid:,} grid points at 1e-4 s; ok = {check.ok})")
+    print(f"  sample  {t_sample:8.2f}  ({len(smp):,} samples at 1e-3 s: "
+          f"{len(smp) / t_sample:,.0f} samples/s)")
+    print(f"  verify  {t_verify:8.2f}  ({grid:,} grid points at 1e-4 s: "
+          f"{grid / t_verify:,.0f} points/s; ok = {check.ok})")
     print(f"  feedplan verify plan.json  {t_cli:.2f} (once; exit status {proc.returncode})")
     print(f"  verify / machining time = {t_verify / c.machining:.3f}")
 

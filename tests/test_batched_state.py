@@ -98,6 +98,17 @@ def test_batched_state_equals_each_segments_state(case, method):
 
 
 @pytest.mark.parametrize(("case", "method"), CASES)
+def test_u_at_is_the_u_of_state_at_time(case, method):
+    # u_at evaluates u alone (an axis arc's rates and path derivatives skipped);
+    # reference: the u of state_at_time and of each segment's own state, bit for bit
+    plan = planned(case, method)
+    t = test_time_grid_with_boundaries(plan)
+    assert_same_bits(plan.u_at(t), plan.state_at_time(t)[0], f"{case} {method}")
+    assert_same_bits(plan.u_at(t), per_segment_state(plan, t)[0], f"{case} {method}")
+    assert plan.u_at(float(t[3])) == float(plan.state_at_time(t[3:4])[0][0])
+
+
+@pytest.mark.parametrize(("case", "method"), CASES)
 def test_kinematics_at_and_t_at_equal_the_per_segment_forms(case, method):
     plan = planned(case, method)
     t = sample_times(plan.total_time, 1e-3)

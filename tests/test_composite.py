@@ -301,3 +301,190 @@ def test_one_axis_form_on_one_piece_equals_the_array_form():
                 full = comp._evaluate(u, order, side)
                 for k in range(comp.dim):
                     assert np.array_equal(comp._evaluate_axes(u, order, side, k), full[:, k])
+
+
+# ----------------------------------------------------------------- grouped evaluation
+def every_kind_chain() -> Composite:
+    """A 3-axis chain with every family the batch groups: lines (one with a falling
+    axis, so lin * v = -0.0 at its start), helices and planar arcs in all three planes,
+    Bezier pieces of degrees 3 and 5 (power form, zero-padded to one width), a degree-7
+    Bezier and a B-spline (the other family: each piece's own forms)."""
+    pieces: list = []
+    p = np.array([0.0, 0.0, 0.0])
+
+    def add(piece):
+        nonlocal p
+        pieces.append(piece)
+        p = piece.evaluate(1.0)
+
+    add(Line(p, p + [3.0, -2.0, -1.0]))
+    for plane, pitch in (("xy", 0.7), ("zx", 0.0), ("yz", -0.4), ("xy", 0.0)):
+        R, a0 = 1.5, 0.3
+        first, second, lin = {"xy": (0, 1, 2), "zx": (2, 0, 1), "yz": (1, 2, 0)}[plane]
+        c = p.copy()
+        c[first] -= R * np.cos(a0)
+        c[second] -= R * np.sin(a0)
+        add(Helix(c, R, pitch, -0.3 if plane == "yz" else 0.35, a0, plane))
+        add(Line(p, p + [-1.0, 0.5, 2.0]))
+    add(Bezier(p + np.array([[0, 0, 0], [1, 2, 0], [2, 2, 1], [3, 0, 1.0]])))
+    add(Bezier(p + np.array([[0, 0, 0], [1, 1, 0], [2, 1, 1], [3, 3, 1], [4, 2, 0],
+                             [5, 2, 2.0]])))
+    add(Line(p, p + [0.0, 0.0, -3.0]))
+    add(Bezier(p + np.cumsum(np.r_[[[0.0, 0, 0]], RNG.normal(size=(7, 3))], axis=0)))
+    add(BSpline(p + np.array([[0, 0, 0], [1, 2, 0], [2, -1, 1], [4, 1, 0], [5, 0, 1.0]]),
+                3))
+    add(Line(p, p + [2.0, 2.0, 2.0]))
+    return Composite(pieces)
+
+
+def points_at_edges_and_inside(c: Composite) -> np.ndarray:
+    e = np.asarray(c._edges)
+    inside = RNG.uniform(e[:-1, None], e[1:, None], (e.size - 1, 40)).ravel()
+    return np.sort(np.r_[e, np.nextafter(e[1:], 0.0), np.nextafter(e[:-1], 1.0), inside])
+
+
+def assert_bits(a, b, what=""):
+    a, b = np.asarray(a), np.asarray(b)
+    assert a.shape == b.shape, what
+    bad = np.flatnonzero(a.reshape(-1).view(np.uint64) != b.reshape(-1).view(np.uint64))
+    assert bad.size == 0, f"{what}: {bad.size} values differ, first {a.reshape(-1)[bad[:3]]}"
+
+
+def test_chain_has_every_family():
+    kinds = every_kind_chain()._batch.kind
+    assert set(kinds.tolist()) == {0, 1, 2, 3}
+
+
+@pytest.mark.parametrize("piece_first", [False, True])
+@pytest.mark.parametrize("orders", [(0, 1, 2, 3), (0,), (1,), (2,), (3,), (1, 3)])
+def test_grouped_evaluation_equals_every_row_form(orders, piece_first):
+    # reference: PieceBatch.evaluate_all_rows, the closed form on every row and the
+    # other families over it (the evaluation before the grouping), bit for bit, at
+    # every edge from both sides, next to the edges and inside, in sorted and in
+    # shuffled order, and on points of one family only
+    c = every_kind_chain()
+    u = points_at_edges_and_inside(c)
+    for side in ("left", "right"):
+        idx = c.piece_index(u, side)
+        v, w = c._on_pieces(u, idx)
+        scale = {k: w ** -k for k in set(orders) | {1}}
+        for sel in (np.arange(u.size), RNG.permutation(u.size),
+                    np.flatnonzero(c._batch.kind[idx] == 2)):
+            sc = {k: f[sel] for k, f in scale.items()}
+            got = c._batch.evaluate(idx[sel], v[sel], side, orders, sc, float, piece_first)
+            ref = c._batch.evaluate_all_rows(idx[sel], v[sel], side, orders, sc, float,
+                                             piece_first)
+            assert_bits(got, ref, f"{side} {orders}")
+
+
+def test_grouped_piece_first_values_are_each_pieces_own():
+    # reference: each piece's own _evaluate at its parameter times the factor (what
+    # piece_first promises), equal values (a line's rotation terms are zeros of either
+    # sign there, as in the every-row form); the families batched together here
+    c = every_kind_chain()
+    u = points_at_edges_and_inside(c)
+    idx = c.piece_index(u)
+    v, w = c._on_pieces(u, idx)
+    scale = {k: w ** -k for k in range(4)}
+    got = c._batch.evaluate(idx, v, "right", (0, 1, 2, 3), scale, float, piece_first=True)
+    for i in range(c.n_pieces):
+        m = np.flatnonzero(idx == i)
+        if m.size < 2 or c._batch.kind[i] == 0:
+            continue
+        for k in range(4):
+            ref = c.pieces[i]._evaluate(v[m], k, "right") * scale[k][m, None]
+            assert np.array_equal(got[k, m], ref), f"piece {i} order {k}"
+
+
+def test_one_axis_forms_on_several_pieces_equal_the_array_form():
+    # reference: the column of Composite._evaluate (every axis at once); the batch's
+    # one-axis form on points of many pieces, for one axis and for an axis per point
+    c = every_kind_chain()
+    u = points_at_edges_and_inside(c)
+    generic = c._batch.kind[c.piece_index(u)] == 0
+    ug = u[~generic]
+    axes = RNG.integers(0, c.dim, ug.size)
+    for order in range(4):
+        full = c._evaluate(ug, order, "right")
+        for k in range(c.dim):
+            assert_bits(c._evaluate_axes(ug, order, "right", k), full[:, k], f"{order} {k}")
+        assert_bits(c._evaluate_axes_each(ug, order, "right", axes),
+                    full[np.arange(ug.size), axes], f"each {order}")
+        # with points on the other family: their pieces' own forms, as before
+        fall = c._evaluate(u, order, "right")
+        ax_all = RNG.integers(0, c.dim, u.size)
+        assert_bits(c._evaluate_axes_each(u, order, "right", ax_all),
+                    fall[np.arange(u.size), ax_all], f"each with others {order}")
+    idx = c.piece_index(ug)
+    assert c._batch.evaluate_axis(c.piece_index(u), *c._on_pieces(u, c.piece_index(u))[:1],
+                                  0, np.ones(u.size), 0) is None
+    assert c._batch.evaluate_axis(idx, c._on_pieces(ug, idx)[0], 0, np.ones(ug.size),
+                                  0) is not None
+
+
+@pytest.mark.parametrize("families", ["all", "batched"])
+def test_axis_forms_of_brackets_equal_the_array_form(families):
+    # the grouped root solve's forms: brackets inside one piece (the piece and its
+    # constants found once, where no piece is of the other family) and across a joint;
+    # reference the column of _evaluate at the points
+    c = every_kind_chain()
+    if families == "batched":  # lines, arcs and Bezier pieces in power form only
+        c = Composite(c.pieces[:-3])
+        assert 0 not in c._batch.kind
+    e = np.asarray(c._edges)
+    lo = np.repeat(np.r_[e[:-1] + 0.1 * np.diff(e), e[3] - 0.01 * (e[3] - e[2])], 3)
+    hi = np.repeat(np.r_[e[1:] - 0.1 * np.diff(e), e[3] + 0.01 * (e[4] - e[3])], 3)
+    axes = RNG.integers(0, c.dim, lo.size)
+    at = np.arange(lo.size)
+    x = lo + (hi - lo) * RNG.random(lo.size)
+    calls = 0
+    evaluate_fixed = c._batch.evaluate_fixed
+
+    def counted(*args):
+        nonlocal calls
+        calls += 1
+        return evaluate_fixed(*args)
+
+    c._batch.evaluate_fixed = counted
+    forms = c._axis_forms(axes, lo, hi)
+    piece = c.piece_index(lo)
+    fixed = c._batch.fixed_axes(piece, axes, [np.ones(lo.size)] * 2)
+    assert (fixed is None) == (families == "all")
+    for order in (0, 1):
+        full = c._evaluate(x, order, "right")
+        assert_bits(forms[order](x, at), full[at, axes], f"order {order}")
+        assert_bits(forms[order](lo, at), c._evaluate(lo, order, "right")[at, axes])
+        some = at[:-3:2]  # a subset of the points, as a solve's open ones (no joint)
+        assert_bits(forms[order](x[some], some), full[some, axes[some]], f"subset {order}")
+    # the subsets inside pieces went through the constants gathered once
+    assert (calls > 0) == (families == "batched")
+
+
+def test_piece_index_equals_searchsorted():
+    # reference: np.searchsorted on the edges, clipped to the pieces; the lookup table
+    # path (many points), the short path and the one-point bisection, at the edges,
+    # next to them, inside, and outside [0, 1]
+    c = every_kind_chain()
+    e = np.asarray(c._edges)
+    u = np.r_[points_at_edges_and_inside(c), RNG.random(5000)]
+    for side in ("left", "right"):
+        ref = np.clip(np.searchsorted(e, u, side=side) - 1, 0, c.n_pieces - 1)
+        assert np.array_equal(c.piece_index(u, side), ref)
+        perm = RNG.permutation(u.size)
+        assert np.array_equal(c.piece_index(u[perm], side), ref[perm])
+        assert [int(c.piece_index(np.array([x]), side)[0]) for x in u[::37]] == \
+            ref[::37].tolist()
+        out = np.r_[u, -0.5, 1.5, np.nan]
+        ref_out = np.clip(np.searchsorted(e, out, side=side) - 1, 0, c.n_pieces - 1)
+        assert np.array_equal(c.piece_index(out, side), ref_out)
+
+
+def test_pickled_composite_rebuilds_its_tables():
+    import pickle
+
+    c = every_kind_chain()
+    state = c.__getstate__()
+    assert "_batch" not in state and "_lut" not in state
+    back = pickle.loads(pickle.dumps(c))
+    u = points_at_edges_and_inside(c)
+    assert_bits(back.derivatives(u), c.derivatives(u))

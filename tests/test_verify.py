@@ -313,3 +313,20 @@ def test_known_finding_fine_grid_jerk_false_alarm():
     assert np.max(np.abs(plan.at_time(t).jerk) / np.array(lim.jerk(3))) <= 1 + 1e-12
     ends = min(plan.segments[0].duration, plan.segments[-1].duration)
     assert verify(plan, period=min(plan.total_time / 20_000, ends / 8), rtol=1e-6).ok
+
+
+def test_rest_check_norm_and_stencils_are_numpys():
+    # the rest checks' |x| and stencil weights, hoisted out of the per-stop loop;
+    # reference: np.linalg.norm and _fd_weights themselves, bit for bit
+    from feedplan.verify import _fd_weights, _norm, _rest_stencils
+
+    rng = np.random.default_rng(5)
+    for x in rng.normal(size=(200, 3)) * 10.0 ** rng.integers(-8, 8, (200, 1)):
+        assert _norm(x) == float(np.linalg.norm(x))
+    off = np.array([0.0, 1.0, 2.0, 3.0]) * -3.7e-5
+    w1, w2, w3, hmax, s1, s2 = _rest_stencils(tuple(off.tolist()))
+    for w, ref in ((w1, _fd_weights(off[:3], 1)), (w2, _fd_weights(off[:3], 2)),
+                   (w3, _fd_weights(off, 3))):
+        assert w.tobytes() == ref.tobytes()
+    assert hmax == float(np.max(np.abs(off)))
+    assert s1 == np.sum(np.abs(w1)) and s2 == np.sum(np.abs(w2))

@@ -185,7 +185,12 @@ class Plan:
 
     def u_at(self, t: Any) -> np.ndarray | float:
         """Curve parameter at time t [s] (vectorized); exact inverse of :meth:`t_at`."""
-        u = self.state_at_time(t)[0]
+        tt = np.atleast_1d(np.asarray(t, dtype=float))
+        if np.any(~np.isfinite(tt)):
+            raise InvalidInputError("t must be finite")
+        tt = np.clip(tt, 0.0, self.total_time)
+        # (state_at_time's u: the table skips what only the rates need)
+        u = self._segment_table().u(self._index_t(tt), tt)
         return float(u[0]) if np.ndim(t) == 0 else u
 
     def t_at(self, u: Any) -> np.ndarray | float:

@@ -96,6 +96,7 @@ and are refused (``InvalidInputError``).
 from __future__ import annotations
 
 import functools
+import math
 import warnings
 from dataclasses import dataclass, field
 from typing import Any
@@ -588,6 +589,21 @@ def _measured_chord_peak(smp: Samples, lim: Limits, delta: np.ndarray,
                 cert <= 1 + rtol)
 
 
+@functools.lru_cache(maxsize=64)
+def _rest_stencils(off: tuple[float, ...]) -> tuple[Any, ...]:
+    """The weights of :func:`_rest_check`'s stencils at offsets ``off`` [s] (four):
+    w1, w2 (on the first three), w3 (on all four), the largest |offset| and
+    sum |w1|, sum |w2| (a program's stops share two sets of offsets)."""
+    o = np.array(off)
+    w1, w2, w3 = _fd_weights(o[:3], 1), _fd_weights(o[:3], 2), _fd_weights(o, 3)
+    return (w1, w2, w3, float(np.max(np.abs(o))), np.sum(np.abs(w1)), np.sum(np.abs(w2)))
+
+
+def _norm(x: np.ndarray) -> float:
+    """|x| of a 1-D array: ``np.linalg.norm``'s sqrt(x . x), without its dispatch."""
+    return math.sqrt(float(x.dot(x)))
+
+
 def _rest_check(
     ts: float, side_positions: list[tuple[np.ndarray, np.ndarray]], u_s: float, path,
     delta: np.ndarray, check_jerk: bool,
@@ -597,23 +613,20 @@ def _rest_check(
     side_positions: per side, (offsets [s] from ts, shape (4,); positions at those
     offsets, shape (4, dim)); the nearest offset first.
     """
-    sigma = float(np.linalg.norm(path.evaluate(u_s, 1))) if path is not None else 1.0
+    sigma = _norm(path.evaluate(u_s, 1)) if path is not None else 1.0
     v_max = a_max = vb_max = ab_max = 0.0
     for off, x in side_positions:
-        w1 = _fd_weights(off[:3], 1)
-        w2 = _fd_weights(off[:3], 2)
-        w3 = _fd_weights(off, 3)
+        w1, w2, w3, hmax, s1, s2 = _rest_stencils(tuple(off.tolist()))
         v = np.abs(w1 @ x[:3])
         a = np.abs(w2 @ x[:3])
         x3 = np.abs(w3 @ x)  # local third derivative, for the truncation bound
-        hmax = float(np.max(np.abs(off)))
         # three-point stencils: exact for quadratics; truncation <= hmax^k |x'''| (safety 2)
-        vb = 2 * hmax**2 * x3 + np.sum(np.abs(w1)) * delta
-        ab = 2 * hmax * x3 + np.sum(np.abs(w2)) * delta
-        v_max = max(v_max, float(np.linalg.norm(v)))
-        a_max = max(a_max, float(np.linalg.norm(a)))
-        vb_max = max(vb_max, float(np.linalg.norm(vb)))
-        ab_max = max(ab_max, float(np.linalg.norm(ab)))
+        vb = 2 * hmax**2 * x3 + s1 * delta
+        ab = 2 * hmax * x3 + s2 * delta
+        v_max = max(v_max, _norm(v))
+        a_max = max(a_max, _norm(a))
+        vb_max = max(vb_max, _norm(vb))
+        ab_max = max(ab_max, _norm(ab))
     ud, udb, udd, uddb = v_max / sigma, vb_max / sigma, a_max / sigma, ab_max / sigma
     ok = ud <= udb and (udd <= uddb or not check_jerk)
     return RestCheck(float(ts), float(u_s), ud, udb, udd, uddb, bool(ok))

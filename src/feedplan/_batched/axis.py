@@ -49,33 +49,10 @@ class AxisMotionForm(BatchForm):
     def state(self, rows: np.ndarray, tau: np.ndarray) -> tuple[np.ndarray, ...]:
         path, axis = self.path, self.axis[rows]
         cubic = SimpleNamespace(**{k: v[rows] for k, v in vars(self.cubic).items()})
+        u = self._solve(rows, tau, cubic)
         # (the arcs' own expressions, on the rows' constants: motion_at)
-        x = AxisMotionArc.position(cubic, tau)  # type: ignore[arg-type]
         v = AxisMotionArc.velocity(cubic, tau)  # type: ignore[arg-type]
         a = cubic.a0 + tau * cubic.j
-
-        def array_form(order: int):
-            def f(uu: np.ndarray, at: np.ndarray) -> np.ndarray:
-                # each sample's own axis only (one call per axis present): the column
-                # of the array form, bit for bit (the paths' one-axis forms promise it)
-                k = axis[at]
-                first = int(k[0])
-                if np.all(k == first):
-                    return path._evaluate_axes(uu, order, "right", first)
-                out = np.empty(uu.size)
-                for kk in np.unique(k).tolist():
-                    m = k == kk
-                    out[m] = path._evaluate_axes(uu[m], order, "right", kk)
-                return out
-            return f
-
-        def alone_form(order: int):
-            def f(uu: np.ndarray, at: int) -> np.ndarray:
-                return np.atleast_1d(path._evaluate_axes(uu, order, "right", int(axis[at])))
-            return f
-
-        u = solve_monotone_grouped(array_form(0), array_form(1), alone_form(0), alone_form(1),
-                                   x, self.lo[rows], self.hi[rows], rows)
         d = path.derivatives(u)
         # at u_end the segment's own piece is the one to the left (as _state: one call
         # per arc with such samples, which may be one sample: the one-point form)
@@ -87,3 +64,24 @@ class AxisMotionForm(BatchForm):
         n = np.arange(u.size)
         s, w, z = axis_rates(v, a, cubic.j, d[1][n, axis], d[2][n, axis], d[3][n, axis])
         return u, s, w, z
+
+    def u(self, rows: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        cubic = SimpleNamespace(**{k: v[rows] for k, v in vars(self.cubic).items()})
+        return self._solve(rows, tau, cubic)
+
+    def _solve(self, rows: np.ndarray, tau: np.ndarray, cubic: SimpleNamespace) -> np.ndarray:
+        """u of the rows at local times tau: x_k(u) = the axis cubic's position."""
+        path, axis = self.path, self.axis[rows]
+        x = AxisMotionArc.position(cubic, tau)  # type: ignore[arg-type]
+
+        # each sample's own axis only: the column of the array form, bit for bit (the
+        # paths' one-axis forms promise it)
+        lo, hi = self.lo[rows], self.hi[rows]
+        f, df = path._axis_forms(axis, lo, hi)
+
+        def alone_form(order: int):
+            def f(uu: np.ndarray, at: int) -> np.ndarray:
+                return np.atleast_1d(path._evaluate_axes(uu, order, "right", int(axis[at])))
+            return f
+
+        return solve_monotone_grouped(f, df, alone_form(0), alone_form(1), x, lo, hi, rows)

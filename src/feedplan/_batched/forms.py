@@ -50,6 +50,10 @@ class BatchForm:
         row has at least two."""
         raise NotImplementedError
 
+    def u(self, rows: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        """u of :meth:`state` alone, shape (n,); override where it costs less."""
+        return self.state(rows, tau)[0]
+
 
 def register_batch_form(*classes: type[Segment]) -> Any:
     """Class decorator: make a :class:`BatchForm` the batch form of ``classes``."""

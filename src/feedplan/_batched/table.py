@@ -74,7 +74,17 @@ class SegmentTable:
         or clipped to it) of segments ``idx`` (shape (n,)), as each segment's ``state``
         gives them: the boundary states stored where t is a boundary (the end's where
         both are)."""
-        out = np.empty((4, t.size))
+        out = self._evaluate(idx, t, False)
+        return out[0], out[1], out[2], out[3]
+
+    def u(self, idx: np.ndarray, t: np.ndarray) -> np.ndarray:
+        """u of :meth:`state` alone (the forms skip what only the rates need, e.g. the
+        path's derivatives at the axis arcs' solutions), the same values."""
+        return self._evaluate(idx, t, True)[0]
+
+    def _evaluate(self, idx: np.ndarray, t: np.ndarray, u_only: bool) -> np.ndarray:
+        """:meth:`state` as one array, shape (4, n) (only row 0 set with ``u_only``)."""
+        out = np.empty((1 if u_only else 4, t.size))
         counts = np.bincount(idx, minlength=len(self.segments))
         form_of = np.where(counts[idx] >= 2, self.form_of[idx], -1)
         own = form_of < 0
@@ -86,23 +96,33 @@ class SegmentTable:
                 sel = sel[np.argsort(idx[sel], kind="stable")]
             rows = self.row_of[idx[sel]]
             covered = np.zeros(len(form.segments), dtype=bool)
-            present = np.unique(rows)
+            # (rows are sorted: each segment's samples are together)
+            present = rows[np.flatnonzero(np.r_[True, rows[1:] != rows[:-1]])]
             covered[present[form.covers(present)]] = True
             ok = covered[rows]
-            own[sel[~ok]] = True
-            sel, rows = sel[ok], rows[ok]
+            if not ok.all():
+                own[sel[~ok]] = True
+                sel, rows = sel[ok], rows[ok]
             if sel.size:
-                out[:, sel] = self._form_state(form, rows, idx[sel], t[sel])
+                out[:, sel] = self._form_state(form, rows, idx[sel], t[sel], u_only)
         where = np.flatnonzero(own)
         for i, m in runs(idx[where]):
-            out[:, where[m]] = self.segments[i].state(t[where[m]])
-        return out[0], out[1], out[2], out[3]
+            out[:, where[m]] = self.segments[i].state(t[where[m]])[:out.shape[0]]
+        return out
 
     def _form_state(self, form: BatchForm, rows: np.ndarray, seg: np.ndarray,
-                    t: np.ndarray) -> np.ndarray:
-        """:meth:`Segment.state` of segments ``seg`` (rows ``rows`` of ``form``) at t."""
+                    t: np.ndarray, u_only: bool = False) -> np.ndarray:
+        """:meth:`Segment.state` of segments ``seg`` (rows ``rows`` of ``form``) at t
+        (its u alone, shape (1, n), with ``u_only``)."""
         t0 = self.t_start[seg]
         tt = np.clip(t, t0, self.t_end[seg])
+        if u_only:
+            u = form.u(rows, tt - t0)
+            for tb, bu in ((t0, self.start[seg, 0]), (self.t_end[seg], self.end[seg, 0])):
+                m = tt == tb  # (stored_at_boundaries on u alone)
+                if m.any():
+                    u = np.where(m, bu, u)
+            return u[None, :]
         u, s, w, z = form.state(rows, tt - t0)
         u, s, w = stored_at_boundaries(tt, u, s, w, ((t0, *self.start[seg].T),
                                                      (self.t_end[seg], *self.end[seg].T)))

@@ -9,15 +9,49 @@ of several of its pieces evaluate through this table.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from .polynomial import Bezier
-from .primitives import Line, _Circular
+from .primitives import _ROT_NEGATED, _TRIG, Line, _Circular
 
 #: Rows per batch of the vectorized Bezier evaluation (bounds its temporary memory).
 _BEZIER_CHUNK = 1 << 16
+
+
+@dataclass(frozen=True)
+class FixedAxes:
+    """Per point (shape (n,) each) the constants of the one-axis form on its piece and
+    axis (:meth:`PieceBatch.fixed_axes`): the family, the point's entries of LIN and C,
+    the chain-rule factors of orders 0 and 1; a line's order-0 rotation term and its
+    whole order-1 value; an arc's angle law, its radius terms of orders 0 and 1 and
+    whether the axis is its first or second (``on``); a Bezier piece's coefficient of
+    each power on the axis, for orders 0 and 1 (``bez``)."""
+
+    kind: np.ndarray
+    lin: np.ndarray
+    c: np.ndarray
+    factor: list[np.ndarray]
+    line0: np.ndarray
+    line1: np.ndarray
+    a0: np.ndarray
+    dth: np.ndarray
+    radius: list[np.ndarray]
+    on: list[np.ndarray]
+    bez: list[list[np.ndarray]]
+
+
+def _factors_positive(scale: dict[int, np.ndarray], orders: tuple[int, ...]) -> bool:
+    """Whether the chain-rule factors of ``orders`` are finite and > 0 (they are: widths
+    and span scales are positive; the lines' rotation terms are then the signed zeros of
+    ``PieceBatch._line_zero``, not 0 * inf)."""
+    for k in orders:
+        f = scale[k]
+        if k and f.size and not (float(f.min()) > 0.0 and float(f.max()) < np.inf):
+            return False
+    return True
 
 
 def groups_by_piece(idx: np.ndarray, mask: np.ndarray) -> list[np.ndarray]:
@@ -85,6 +119,26 @@ class PieceBatch:
                 c = pieces[i]._power._derived[order]
                 table[i, :, :c.shape[1]] = c
             self.bez_power.append(table)
+        # the grouped evaluation's tables: R dth^k per piece and order (the closed form's
+        # radius term before the factor), each Bezier power's coefficients for every
+        # piece as one contiguous (n, dim) array per power, and a line's rotation terms
+        # per order: f (cos, sin) rotated with f = R dth^k = 0 and th = 0 exactly, which
+        # are zeros whose signs the rotation gives (b written after a, as there)
+        self._r_dth = [self.r] + [self.r * self.dth**k for k in (1, 2, 3)]
+        self._bez_cols = [[np.ascontiguousarray(t[:, :, m]) for m in range(t.shape[2])]
+                          for t in self.bez_power]
+        self._line_zero = []
+        a, b = 0, min(1, dim - 1)
+        for k in range(4):
+            cos, sin = np.float64(1.0), np.float64(0.0)
+            rot = [(cos, sin), (-sin, cos), (-cos, -sin), (sin, -cos)][k]
+            z = np.zeros(dim)
+            z[a], z[b] = 0.0 * rot[0], 0.0 * rot[1]
+            self._line_zero.append(z)
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        # (the tables are derived from the pieces: built again, as this version builds them)
+        self.__init__(state["pieces"], state["dim"])  # type: ignore[misc]
 
     def evaluate(self, idx: np.ndarray, v: np.ndarray, side: str, orders: tuple[int, ...],
                  scale: dict[int, np.ndarray], dtype: Any,
@@ -96,11 +150,262 @@ class PieceBatch:
         With ``piece_first`` every value is the piece's own (its ``_evaluate``, bit for
         bit) times the factor, so one point evaluated by its piece alone rounds as it
         does here; without, an arc's factor is folded into its radius term first
-        (R dth^k scale, then the rotation)."""
-        n, dim = v.size, self.dim
+        (R dth^k scale, then the rotation).
+
+        The points are grouped by family and each family evaluates only its own rows
+        (:meth:`evaluate_all_rows` is the closed form on every row, then the other
+        families over it: the same values bit for bit, which the grouped form keeps;
+        it remains the form for complex parameters)."""
+        n = v.size
         if n and self.kind[idx[0]] != 0 and self.kind[idx[0]] != 3 and idx[-1] == idx[0] \
                 and bool((idx == idx[0]).all()):
             return self._one_closed_form(int(idx[0]), v, orders, scale, dtype, piece_first)
+        if np.dtype(dtype) != np.float64 or not _factors_positive(scale, orders):
+            return self.evaluate_all_rows(idx, v, side, orders, scale, dtype, piece_first)
+        kind = self.kind.take(idx)
+        count = np.bincount(kind, minlength=4)
+        families = [k for k in (1, 2, 3) if count[k]]
+        if count[0] == 0 and len(families) == 1:  # one family (a span, a run of arcs)
+            return self._family(families[0], idx, v, orders, scale, piece_first)
+        out = np.empty((len(orders), n, self.dim))
+        for fam in families:
+            rows = np.flatnonzero(kind == fam)
+            sc = {k: f.take(rows) for k, f in scale.items()}
+            out[:, rows] = self._family(fam, idx.take(rows), v.take(rows), orders, sc,
+                                        piece_first)
+        for grp in groups_by_piece(idx, kind == 0):  # other families: loop over pieces
+            self._generic(out, grp, idx, v, side, orders, scale)
+        return out
+
+    def _family(self, fam: int, idx: np.ndarray, v: np.ndarray, orders: tuple[int, ...],
+                scale: dict[int, np.ndarray], piece_first: bool) -> np.ndarray:
+        """:meth:`evaluate` on points all of family ``fam`` (1 line, 2 arc, 3 Bezier)."""
+        if fam == 1:
+            return self._lines(idx, v, orders, scale)
+        if fam == 2:
+            return self._arcs(idx, v, orders, scale, piece_first)
+        return self._beziers(idx, v, orders, scale)
+
+    def _lines(self, idx: np.ndarray, v: np.ndarray, orders: tuple[int, ...],
+               scale: dict[int, np.ndarray]) -> np.ndarray:
+        """Lines: the closed form's values, whose rotation terms are the signed zeros
+        ``_line_zero`` (R = dth = 0 and th = 0 exactly; the factors are positive)."""
+        out = np.empty((len(orders), v.size, self.dim))
+        lin = self.lin.take(idx, axis=0)
+        for j, k in enumerate(orders):
+            o = out[j]
+            if k == 0:
+                np.multiply(lin, v[:, None], out=o)
+                o += self._line_zero[0]
+                o += self.c.take(idx, axis=0)
+            elif k == 1:
+                np.multiply(lin, scale[1][:, None], out=o)
+                o += self._line_zero[1]
+            else:
+                o[...] = self._line_zero[k]
+        return out
+
+    def _arcs(self, idx: np.ndarray, v: np.ndarray, orders: tuple[int, ...],
+              scale: dict[int, np.ndarray], piece_first: bool) -> np.ndarray:
+        """Arcs and helices: the closed form on their rows (R dth^k per piece from
+        ``_r_dth``, the same products as on gathered rows)."""
+        n, dim = v.size, self.dim
+        out = np.empty((len(orders), n, dim))
+        th = self.a0.take(idx) + self.dth.take(idx) * v
+        c, sn = np.cos(th), np.sin(th)
+        a, b = self.ax_a.take(idx), self.ax_b.take(idx)
+        one_plane = bool((a == a[0]).all() and (b == b[0]).all())
+        if not one_plane:
+            rows = np.arange(n) * dim
+            fa, fb = rows + a, rows + b
+        lin = self.lin.take(idx, axis=0)
+        for j, k in enumerate(orders):
+            o = out[j]
+            o.fill(0.0)
+            rot = [(c, sn), (-sn, c), (-c, -sn), (sn, -c)][k]
+            if piece_first and k:
+                f = self._r_dth[k].take(idx)
+                ta, tb = f * rot[0] * scale[k], f * rot[1] * scale[k]
+            else:
+                f = self._r_dth[k].take(idx) * scale[k] if k else self.r.take(idx)
+                ta, tb = f * rot[0], f * rot[1]
+            if one_plane:
+                o[:, a[0]] = ta
+                o[:, b[0]] = tb
+            else:
+                flat = o.reshape(-1)
+                flat[fa] = ta
+                flat[fb] = tb
+            if k == 0:
+                o += lin * v[:, None]
+                o += self.c.take(idx, axis=0)
+            elif k == 1:
+                o += lin * scale[1][:, None]
+        return out
+
+    def _beziers(self, idx: np.ndarray, v: np.ndarray, orders: tuple[int, ...],
+                 scale: dict[int, np.ndarray]) -> np.ndarray:
+        """Bezier pieces: Horner over their power coefficients, one power at a time
+        (``_bez_cols``: the coefficients of a power for every piece, contiguous)."""
+        out = np.empty((len(orders), v.size, self.dim))
+        t = v[:, None]
+        for j, k in enumerate(orders):
+            acc = np.zeros((v.size, self.dim))
+            for col in self._bez_cols[k][::-1]:
+                acc *= t
+                acc += col.take(idx, axis=0)
+            np.multiply(acc, scale[k][:, None], out=out[j])
+        return out
+
+    def _generic(self, out: np.ndarray, grp: np.ndarray, idx: np.ndarray, v: np.ndarray,
+                 side: str, orders: tuple[int, ...], scale: dict[int, np.ndarray]) -> None:
+        """Rows ``grp`` of ``out``, all on one piece of another family: its own forms."""
+        p = self.pieces[int(idx[grp[0]])]
+        if len(orders) == 4:
+            d = p._derivatives(v[grp], side)
+        else:
+            d = np.stack([p._evaluate(v[grp], k, side) for k in orders])
+        for j, k in enumerate(orders):
+            out[j, grp] = d[k if len(orders) == 4 else j] * scale[k][grp, None]
+
+    def evaluate_axis(self, idx: np.ndarray, v: np.ndarray, order: int, factor: np.ndarray,
+                      axes: np.ndarray | int) -> np.ndarray | None:
+        """Axis ``axes[i]`` (one axis per point, or one for all) of :meth:`evaluate` of
+        one order without piece_first (the composite's form; ``factor`` its chain-rule
+        factor of ``order``), shape (n,): the same arithmetic on that axis alone, each
+        family on its own rows. None where a point lies on a piece of another family
+        (the caller evaluates those by :meth:`evaluate`)."""
+        n = v.size
+        kind = self.kind.take(idx)
+        count = np.bincount(kind, minlength=4)
+        if count[0] or not _factors_positive({order: factor}, (order,)):
+            return None
+        ax = np.broadcast_to(np.asarray(axes, dtype=np.intp), (n,))
+        out = np.empty(n)
+        for fam in (1, 2, 3):
+            if not count[fam]:
+                continue
+            if count[fam] == n:
+                out = self._axis_family(fam, idx, v, order, factor, ax)
+                break
+            rows = np.flatnonzero(kind == fam)
+            out[rows] = self._axis_family(fam, idx.take(rows), v.take(rows), order,
+                                          factor.take(rows), ax.take(rows))
+        return out
+
+    def _axis_family(self, fam: int, idx: np.ndarray, v: np.ndarray, order: int,
+                     factor: np.ndarray, ax: np.ndarray) -> np.ndarray:
+        """:meth:`evaluate_axis` on points all of family ``fam``."""
+        q = idx * self.dim + ax  # each point's entry of the (piece, axis) tables
+        if fam == 3:  # Horner, as _beziers on one column
+            acc = np.zeros(v.size)
+            for col in self._bez_cols[order][::-1]:
+                acc *= v
+                acc += col.take(q)
+            return acc * factor
+        if fam == 1:
+            out = self._line_zero[order].take(ax)
+        else:
+            out = np.zeros(v.size)
+            # the rotation's entry on axis a or b (b written after a, as there): one trig
+            # function per point, negated as the rotated pair's entry is
+            on_b = ax == self.ax_b.take(idx)
+            on_a = (ax == self.ax_a.take(idx)) & ~on_b
+            for on, second in ((on_a, 0), (on_b, 1)):
+                sel = np.flatnonzero(on)
+                if not sel.size:
+                    continue
+                i = idx.take(sel)
+                th = self.a0.take(i) + self.dth.take(i) * v.take(sel)
+                t = _TRIG[second ^ (order % 2)](th)
+                f = self._r_dth[order].take(i) * factor.take(sel) if order else self.r.take(i)
+                val = f * t
+                out[sel] = -val if _ROT_NEGATED[second][order] else val
+        if order == 0:
+            out = out + self.lin.reshape(-1).take(q) * v
+            out = out + self.c.reshape(-1).take(q)
+        elif order == 1:
+            out = out + self.lin.reshape(-1).take(q) * factor
+        return out
+
+    def fixed_axes(self, idx: np.ndarray, ax: np.ndarray,
+                   factors: list[np.ndarray]) -> FixedAxes | None:
+        """The constants of :meth:`evaluate_axis` of orders 0 and 1 for points that stay
+        on pieces ``idx`` and axes ``ax`` (shape (n,)) while their parameter changes (a
+        root solve's iterates), with the chain-rule factors ``factors[order]``; None
+        where a point lies on a piece of another family."""
+        kind = self.kind.take(idx)
+        if np.any(kind == 0) or not _factors_positive({1: factors[1]}, (1,)):
+            return None
+        q = idx * self.dim + ax
+        lin, c = self.lin.reshape(-1).take(q), self.c.reshape(-1).take(q)
+        on_b = ax == self.ax_b.take(idx)
+        bez = [[col.reshape(-1).take(q) for col in self._bez_cols[k]] for k in (0, 1)]
+        return FixedAxes(
+            kind=kind, lin=lin, c=c, factor=factors,
+            line0=self._line_zero[0].take(ax),
+            line1=self._line_zero[1].take(ax) + lin * factors[1],
+            a0=self.a0.take(idx), dth=self.dth.take(idx),
+            radius=[self.r.take(idx), self._r_dth[1].take(idx) * factors[1]],
+            on=[(ax == self.ax_a.take(idx)) & ~on_b, on_b], bez=bez)
+
+    def evaluate_fixed(self, fx: FixedAxes, order: int, v: np.ndarray,
+                       at: np.ndarray) -> np.ndarray:
+        """:meth:`evaluate_axis` of ``order`` (0 or 1) at the points ``at`` of ``fx``
+        (sorted positions, shape (m,)), at their piece parameters ``v``: the same
+        arithmetic, on the constants :meth:`fixed_axes` gathered once."""
+        every = at.size == fx.kind.size  # (at is then every position, in order)
+        kind = fx.kind if every else fx.kind.take(at)
+        count = np.bincount(kind, minlength=4)
+        out = np.empty(v.size)
+        for fam in (1, 2, 3):
+            if not count[fam]:
+                continue
+            if count[fam] == v.size:  # one family: no split
+                return self._fixed_family(fx, fam, order, v, at, every)
+            rows = np.flatnonzero(kind == fam)
+            out[rows] = self._fixed_family(fx, fam, order, v.take(rows), at.take(rows),
+                                           False)
+        return out
+
+    def _fixed_family(self, fx: FixedAxes, fam: int, order: int, v: np.ndarray,
+                      pos: np.ndarray, every: bool) -> np.ndarray:
+        """:meth:`evaluate_fixed` on points ``pos`` all of family ``fam``."""
+
+        def g(a: np.ndarray) -> np.ndarray:
+            return a if every else a.take(pos)
+
+        if fam == 3:  # as _axis_family
+            acc = np.zeros(v.size)
+            for col in fx.bez[order][::-1]:
+                acc *= v
+                acc += g(col)
+            return acc * g(fx.factor[order])
+        if fam == 1:
+            if order == 1:
+                return g(fx.line1)
+            out = g(fx.line0)
+        else:
+            out = np.zeros(v.size)
+            for second in (0, 1):
+                sel = np.flatnonzero(g(fx.on[second]))
+                if not sel.size:
+                    continue
+                p2 = pos.take(sel)
+                th = fx.a0.take(p2) + fx.dth.take(p2) * v.take(sel)
+                val = fx.radius[order].take(p2) * _TRIG[second ^ (order % 2)](th)
+                out[sel] = -val if _ROT_NEGATED[second][order] else val
+        if order == 0:
+            out = out + g(fx.lin) * v
+            return out + g(fx.c)
+        return out + g(fx.lin) * g(fx.factor[1])
+
+    def evaluate_all_rows(self, idx: np.ndarray, v: np.ndarray, side: str,
+                          orders: tuple[int, ...], scale: dict[int, np.ndarray], dtype: Any,
+                          piece_first: bool = False) -> np.ndarray:
+        """:meth:`evaluate` with the line and arc closed form on every row (zeros on the
+        other families' rows, then overwritten by theirs)."""
+        n, dim = v.size, self.dim
         out = np.empty((len(orders), n, dim), dtype=dtype)
         # lines and arcs (and zeros for the other families), every row at once
         R = self.r.take(idx)
@@ -145,13 +450,7 @@ class PieceBatch:
                         acc = acc * t + cb[:, :, m]
                     out[j, r] = acc * scale[k][r, None]
         for grp in groups_by_piece(idx, kind == 0):  # other families: loop over pieces
-            p = self.pieces[int(idx[grp[0]])]
-            if len(orders) == 4:
-                d = p._derivatives(v[grp], side)
-            else:
-                d = np.stack([p._evaluate(v[grp], k, side) for k in orders])
-            for j, k in enumerate(orders):
-                out[j, grp] = d[k if len(orders) == 4 else j] * scale[k][grp, None]
+            self._generic(out, grp, idx, v, side, orders, scale)
         return out
 
     def _one_closed_form(self, i: int, v: np.ndarray, orders: tuple[int, ...],

@@ -95,6 +95,33 @@ class Path(ABC):
         override where one axis is cheaper, with the same roundings."""
         return self._evaluate(u, order, side)[:, k]
 
+    def _evaluate_axes_each(self, u: np.ndarray, order: int, side: str,
+                            axes: np.ndarray) -> np.ndarray:
+        """Axis ``axes[i]`` of :meth:`_evaluate` at ``u[i]`` (the grouped root solves of
+        many segments, each on its own axis), shape (n,): :meth:`_evaluate_axes` on the
+        points of each axis together; override where all at once is cheaper, with the
+        same roundings."""
+        first = int(axes[0])
+        if np.all(axes == first):
+            return self._evaluate_axes(u, order, side, first)
+        out = np.empty(u.size)
+        for k in np.unique(axes).tolist():
+            m = axes == k
+            out[m] = self._evaluate_axes(u[m], order, side, k)
+        return out
+
+    def _axis_forms(self, axes: np.ndarray, lo: np.ndarray, hi: np.ndarray,
+                    side: str = "right") -> list[Any]:
+        """The array forms of orders 0 and 1 of the grouped root solves on one axis per
+        point: ``forms[order](u, at)`` is axis ``axes[at]`` of :meth:`_evaluate` at ``u``
+        (shapes (m,)), every ``u`` in its bracket ``[lo[at], hi[at]]`` (``axes``, ``lo``,
+        ``hi`` shape (n,)); :meth:`_evaluate_axes_each`. Override where what the
+        brackets tell saves work, with the same roundings."""
+
+        def form(order: int) -> Any:
+            return lambda uu, at: self._evaluate_axes_each(uu, order, side, axes[at])
+        return [form(0), form(1)]
+
     def evaluate(self, u: Any, order: int = 0, side: str = "right") -> np.ndarray:
         """The ``order``-th derivative d^k r / du^k at ``u`` (order 0..3).
 

@@ -13,6 +13,7 @@ At a joint u_i, ``side="right"`` evaluates piece i and ``side="left"`` piece i -
 from __future__ import annotations
 
 import math
+from bisect import bisect_left, bisect_right
 from dataclasses import dataclass
 from typing import Any, Literal
 
@@ -56,6 +57,11 @@ class Joint:
     continuity: int
     geometric: int
     stop: bool
+
+
+#: the attributes :meth:`Composite._build_batches` sets (not pickled: rebuilt)
+_DERIVED = frozenset({"_batch", "_variable_speed", "_width_powers", "_lut_g", "_lut",
+                      "_edges_list"})
 
 
 def _curvature_vector(d1: np.ndarray, d2: np.ndarray) -> np.ndarray:
@@ -168,20 +174,27 @@ class Composite(Path):
         """Index of the piece that ``u`` belongs to (vectorized; joints follow ``side``)."""
         uu = np.real(np.asarray(u)).astype(float)  # the real part (complex-step callers)
         sd: Literal["left", "right"] = "left" if side == "left" else "right"
+        if uu.shape == (1,):  # one point (root finders, rest checks): a bisection
+            find = bisect_left if sd == "left" else bisect_right
+            i1 = find(self._edges_list, float(uu[0])) - 1
+            return np.array([min(max(i1, 0), self.n_pieces - 1)], dtype=np.intp)
         if uu.ndim != 1 or uu.size < 64:
             i = np.searchsorted(self._edges, uu, side=sd) - 1
             return np.minimum(np.maximum(i, 0), self.n_pieces - 1)  # (np.clip's values)
-        # the lookup table answers where no edge lies in u's bucket; the rest (and any
-        # u outside [0, 1] or NaN) goes through searchsorted
+        G = self._lut_g
+        if not (uu.min() >= 0.0 and uu.max() <= 1.0):  # (NaN too) outside [0, 1]: search
+            i = np.searchsorted(self._edges, uu, side=sd) - 1
+            return np.minimum(np.maximum(i, 0), self.n_pieces - 1)
+        # the lookup table answers where no edge lies in u's bucket floor(u G) (u G is
+        # exact: G a power of two); the rest goes through searchsorted
         lut = self._lut[sd]
-        # (fmax / fmin: the clip of np.clip, with NaN sent to bucket 0 as nan_to_num did;
-        # such a u is among the hard ones below)
-        b = np.fmin(np.fmax(uu * self._lut_g, 0.0), self._lut_g - 1).astype(np.intp)
-        lo, hi = lut.take(b), lut.take(b + 1)
-        i = lo
-        hard = np.nonzero((lo != hi) | ~((uu >= 0.0) & (uu <= 1.0)))[0]
+        b = (uu * G).astype(np.intp)
+        np.minimum(b, G - 1, out=b)
+        lo = lut.take(b)
+        hard = np.flatnonzero(lo != lut.take(b + 1))
+        i = lo.astype(np.intp)
         if hard.size:
-            i[hard] = np.searchsorted(self._edges, uu[hard], side=sd)
+            i[hard] = np.searchsorted(self._edges, uu.take(hard), side=sd)
         i -= 1
         np.maximum(i, 0, out=i)
         np.minimum(i, self.n_pieces - 1, out=i)
@@ -218,21 +231,37 @@ class Composite(Path):
                       float(curvature_gap[j]), int(cont[j]), int(geometric[j]), bool(stop[j]))
                 for j in range(uj.size)]
 
+    def __getstate__(self) -> dict[str, Any]:
+        # (what _build_batches derives is not sent: rebuilt on arrival)
+        return {k: v for k, v in self.__dict__.items() if k not in _DERIVED}
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        # the batch tables and lookup table are derived from the pieces: rebuilt, so a
+        # composite pickled by another version evaluates with this one's tables
+        self.__dict__.update(state)
+        self._build_batches()
+
     # ------------------------------------------------------------------ evaluation
     def _build_batches(self) -> None:
         """The pieces' batch tables (:class:`~feedplan.paths._batch.PieceBatch`) and the
         piece lookup table."""
         self._batch = PieceBatch(self.pieces, self.dim)
+        # the chain rule's factors w^-k of each piece (orders 0..3)
+        self._width_powers = [self._width**-k for k in range(4)]
         # pieces whose arc length is not L_i v (everything but lines and arcs)
         self._variable_speed = self._batch.variable_speed
         # piece lookup table: bucket b = floor(u G) of [0, 1]; where no edge falls in
         # [b / G, (b + 1) / G] the piece is known without a search (G a power of two,
         # so u G and b / G are exact)
-        G = 1 << int(min(22, max(10, math.ceil(math.log2(8 * self.n_pieces)))))
+        # (64 buckets a piece: the samples of a plan crowd where its pieces are short
+        # and slow, and a bucket holding an edge costs a search; 2^19 int32 entries are
+        # 2 MB a side)
+        G = 1 << int(min(19, max(10, math.ceil(math.log2(64 * self.n_pieces)))))
         grid = np.arange(G + 1, dtype=float) / G
         self._lut_g = G
-        self._lut = {side: np.searchsorted(self._edges, grid, side=side)
+        self._lut = {side: np.searchsorted(self._edges, grid, side=side).astype(np.int32)
                      for side in ("left", "right")}
+        self._edges_list = self._edges.tolist()
 
     def _derivs_by_piece(self, u: np.ndarray, side: str, orders: tuple[int, ...]) -> np.ndarray:
         dtype = np.result_type(u, float)
@@ -246,8 +275,9 @@ class Composite(Path):
             if len(orders) == 4:
                 return p._derivatives(v1, side) / (w1 ** np.arange(4))[:, None, None]
             return np.stack([p._evaluate(v1, k, side) / w1**k for k in orders])
-        v, w = self._on_pieces(u, idx)
-        scale = {k: w**-k for k in set(orders) | {1}}
+        v, _ = self._on_pieces(u, idx)
+        # (w^-k per piece, then per point: the same powers as of the points' widths)
+        scale = {k: self._width_powers[k].take(idx) for k in set(orders) | {1}}
         return self._batch.evaluate(idx, v, side, orders, scale, dtype)
 
     def _on_pieces(self, u: np.ndarray, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -263,15 +293,62 @@ class Composite(Path):
 
     def _evaluate_axes(self, u: np.ndarray, order: int, side: str, k: int) -> np.ndarray:
         # points on one line or arc (a segment's time-law solve): that axis alone, as
-        # the batch computes it; elsewhere column k of _evaluate
+        # the batch computes it; on several pieces the batch's one-axis form; elsewhere
+        # column k of _evaluate
         if u.size > 1 and not np.iscomplexobj(u):
             idx = self.piece_index(u, side)
             i = int(idx[0])
+            v, w = self._on_pieces(u, idx)
             if (idx[-1] == i and self._batch.kind[i] in (1, 2)
                     and bool((idx == i).all())):
-                v, w = self._on_pieces(u, idx)
                 return self._batch.one_closed_form_axis(i, v, order, w**-order, k)
+            out = self._batch.evaluate_axis(idx, v, order,
+                                            self._width_powers[order].take(idx), k)
+            if out is not None:
+                return out
         return self._evaluate(u, order, side)[:, k]
+
+    def _evaluate_axes_each(self, u: np.ndarray, order: int, side: str,
+                            axes: np.ndarray) -> np.ndarray:
+        # (the batch's one-axis form is the same on any subset of the points: all at
+        # once, where each axis has two points at least, as the subsets had)
+        if u.size > 1 and not np.iscomplexobj(u) and not np.any(
+                np.bincount(axes, minlength=self.dim) == 1):
+            idx = self.piece_index(u, side)
+            v, _ = self._on_pieces(u, idx)
+            out = self._batch.evaluate_axis(idx, v, order,
+                                            self._width_powers[order].take(idx), axes)
+            if out is not None:
+                return out
+        return super()._evaluate_axes_each(u, order, side, axes)
+
+    def _axis_forms(self, axes: np.ndarray, lo: np.ndarray, hi: np.ndarray,
+                    side: str = "right") -> list[Any]:
+        # a bracket inside one piece (both ends found on it) keeps every point of it
+        # there: its piece, and what the one-axis form reads of it, looked up once, not
+        # at every iterate
+        base = super()._axis_forms(axes, lo, hi, side)
+        if lo.size < 2:
+            return base
+        piece = self.piece_index(lo, side)
+        fixed = piece == self.piece_index(hi, side)
+        fx = self._batch.fixed_axes(piece, axes, [self._width_powers[k].take(piece)
+                                                  for k in (0, 1)])
+        if fx is None:
+            return base
+        edge, width = self._edges.take(piece), self._width.take(piece)
+
+        def form(order: int) -> Any:
+            def f(uu: np.ndarray, at: np.ndarray) -> np.ndarray:
+                if (uu.size > 1 and bool(fixed.take(at).all())
+                        and not np.any(np.bincount(axes.take(at), minlength=self.dim) == 1)
+                        and bool(np.all((uu >= lo.take(at)) & (uu <= hi.take(at))))):
+                    # (_on_pieces' v on the points' pieces)
+                    v = np.clip((uu - edge.take(at)) / width.take(at), 0.0, 1.0)
+                    return self._batch.evaluate_fixed(fx, order, v, at)
+                return base[order](uu, at)
+            return f
+        return [form(0), form(1)]
 
     def _derivatives(self, u: np.ndarray, side: str) -> np.ndarray:
         return self._derivs_by_piece(u, side, (0, 1, 2, 3))
