@@ -20,6 +20,13 @@ from .primitives import _ROT_NEGATED, _TRIG, Line, _Circular
 #: Rows per batch of the vectorized Bezier evaluation (bounds its temporary memory).
 _BEZIER_CHUNK = 1 << 16
 
+#: Points per block of the grouped evaluation (its temporaries a few hundred kB).
+_CHUNK = 1 << 13
+
+#: Fewest points per run of one family (on average in a block) for which the grouped
+#: evaluation copies each run's values as a slice rather than by index.
+_RUN_POINTS = 16
+
 
 @dataclass(frozen=True)
 class FixedAxes:
@@ -165,14 +172,40 @@ class PieceBatch:
         kind = self.kind.take(idx)
         count = np.bincount(kind, minlength=4)
         families = [k for k in (1, 2, 3) if count[k]]
-        if count[0] == 0 and len(families) == 1:  # one family (a span, a run of arcs)
+        if count[0] == 0 and len(families) == 1 and n <= _CHUNK:  # one family, few points
             return self._family(families[0], idx, v, orders, scale, piece_first)
         out = np.empty((len(orders), n, self.dim))
-        for fam in families:
-            rows = np.flatnonzero(kind == fam)
-            sc = {k: f.take(rows) for k, f in scale.items()}
-            out[:, rows] = self._family(fam, idx.take(rows), v.take(rows), orders, sc,
-                                        piece_first)
+        # in blocks of _CHUNK points: each family's temporaries stay in cache (and are
+        # not fresh pages of memory at every call)
+        for a in range(0, n, _CHUNK):
+            b = min(a + _CHUNK, n)
+            kc = kind[a:b]
+            cnt = np.bincount(kc, minlength=4) if b - a < n else count
+            # where the families come in long runs (sorted u), each run's block is
+            # copied as a slice: a fancy-indexed copy costs more than the evaluation
+            cuts = np.flatnonzero(kc[1:] != kc[:-1]) + 1
+            runs = cuts.size < (b - a) // _RUN_POINTS
+            starts, ends = np.r_[0, cuts] + a, np.r_[cuts + a, b]
+            fam_of_run = kc.take(starts - a)
+            for fam in (1, 2, 3):
+                if not cnt[fam]:
+                    continue
+                if cnt[fam] == b - a:
+                    out[:, a:b] = self._family(fam, idx[a:b], v[a:b], orders,
+                                               {k: f[a:b] for k, f in scale.items()},
+                                               piece_first)
+                    break
+                at = np.flatnonzero(kc == fam) + a
+                sc = {k: f.take(at) for k, f in scale.items()}
+                blk = self._family(fam, idx.take(at), v.take(at), orders, sc, piece_first)
+                if not runs:
+                    out[:, at] = blk
+                    continue
+                pos = 0
+                mine = fam_of_run == fam
+                for s0, s1 in zip(starts[mine].tolist(), ends[mine].tolist(), strict=True):
+                    out[:, s0:s1] = blk[:, pos:pos + s1 - s0]
+                    pos += s1 - s0
         for grp in groups_by_piece(idx, kind == 0):  # other families: loop over pieces
             self._generic(out, grp, idx, v, side, orders, scale)
         return out
