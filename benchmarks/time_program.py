@@ -2,8 +2,10 @@
 
 Plans the program (read as ``bench_programs.py`` reads it) ``--repeat`` times in
 this process with ``workers=1`` and prints the median and each run's CPU time and the
-plan's total time. Run it on two source trees alternately to compare them on the same
-machine at the same time (the machines are noisy: alternate, and report both):
+plan's total time and machining time (``feedplan.cycle_time``: on the feed moves),
+with the ratio of the median CPU time to it. Run it on two source trees alternately to
+compare them on the same machine at the same time (the machines are noisy: alternate,
+and report both):
 
     PYTHONPATH=<tree>/src .venv/bin/python benchmarks/time_program.py PROGRAM [--repeat 3]
 
@@ -34,8 +36,11 @@ def main() -> None:
         c0 = time.process_time()
         plan = feedplan.plan_program(prog, limits, workers=1, progress=False)
         times.append(time.process_time() - c0)
-    print(f"{feedplan.__file__}: median {statistics.median(times):.3f} s CPU "
-          f"({', '.join(f'{t:.2f}' for t in times)}); total time {plan.total_time:.9f} s")
+    machining = feedplan.cycle_time(plan).machining
+    cpu = statistics.median(times)
+    print(f"{feedplan.__file__}: median {cpu:.3f} s CPU "
+          f"({', '.join(f'{t:.2f}' for t in times)}); total time {plan.total_time:.9f} s; "
+          f"machining {machining:.3f} s (plan / machining {cpu / machining:.3f})")
 
 
 if __name__ == "__main__":

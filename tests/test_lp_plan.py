@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
+from scipy.optimize import brentq
 
 import feedplan as fp
 from feedplan.errors import BudgetExceededError, InfeasibleError, InvalidInputError
@@ -481,3 +482,28 @@ def test_default_method_splits_a_span_no_construction_plans(monkeypatch):
     assert fp.verify(plan).ok
     with pytest.raises(InfeasibleError):  # the optimizer alone does not split: it says why
         fp.plan(prog, lim, method="lp")
+
+
+def test_a_circular_interval_is_timed_to_its_first_crossing():
+    # an interval whose u-ddot falls (gamma < 0: circular motion) from a large u-ddot to
+    # a small u-dot^2 at its end with u-ddot < 0 there: u turns back just past the end,
+    # so u - u_i = du a second time on the way back, inside the old bracket [du /
+    # sqrt(max a), du / sqrt(min a)]. The values are those of pcb2gcode's 43-piece span
+    # whose plan the final guard refused at 716f243 ("u decreases inside LP": the time
+    # law had taken the second crossing, with u-dot = -sqrt(a_1) at the station). The
+    # reference is the closed form: the first tau with u - u_i = du, before the turn
+    du, a0, b0, b1 = 0.00445238, 0.0032917, 1.64264056, -2.22165627
+    a1 = a0 + (b0 + b1) * du
+    u = np.array([0.0, 0.01, 0.01 + du, 0.02 + du])
+    a = np.array([0.0, a0, a1, 0.0])
+    b = np.array([0.0, b0, b1, 0.0])
+    data = tl.StationData.from_profile(Profile(u, a, b))
+    _, _, s0, w0, gamma, T = tl._all_intervals(data)
+    om = np.sqrt(-gamma[0])
+    turn = np.arctan2(s0[0] * om, -w0[0]) / om
+    first = brentq(lambda t: s0[0] * np.sin(om * t) / om
+                   + w0[0] * (1 - np.cos(om * t)) / om**2 - du, 0.0, turn)
+    assert T[0] == pytest.approx(first, rel=1e-12)
+    y, sd, _, _ = tl._linear_state(s0[0], w0[0], gamma[0], T[0])
+    assert y == pytest.approx(du, rel=1e-12)
+    assert sd == pytest.approx(np.sqrt(a1), rel=1e-9)  # (not -sqrt(a1): the way back)

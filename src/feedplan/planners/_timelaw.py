@@ -527,8 +527,17 @@ def _all_intervals(data: StationData):
             f"u = {u[i + 1]:.9g} and {u[i + 2]:.9g} (a stall)", step="time law",
             u=float(u[i + 1]))
     s0, s1 = np.sqrt(a0), np.sqrt(a1)
-    T = _solve_tau(s0, b0, gamma, du, du / np.sqrt(qmax), du / np.sqrt(qmin),
-                   2 * du / (s0 + s1))
+    lo, hi = du / np.sqrt(qmax), du / np.sqrt(qmin)
+    # where gamma < 0 the motion is circular: u turns back after its first turning
+    # point (u-dot = 0 at omega tau = atan2(s0 omega, -b0)), and u - u_i = du a second
+    # time on the way back, inside [lo, hi] where the turn lies just past the interval
+    # (a1 small, b1 < 0): the bracket ends at the turn, so that the root is the first
+    turn = gamma < 0
+    if turn.any():
+        om = np.sqrt(-gamma[turn])
+        hi[turn] = np.maximum(lo[turn], np.minimum(hi[turn],
+                                                   np.arctan2(s0[turn] * om, -b0[turn]) / om))
+    T = _solve_tau(s0, b0, gamma, du, lo, hi, 2 * du / (s0 + s1))
     return u[1:-2], du, s0, b0, gamma, T
 
 
