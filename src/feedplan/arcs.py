@@ -101,6 +101,12 @@ class Segment:
     def _state(self, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         raise NotImplementedError
 
+    def _state_derivs(self, tau: np.ndarray) -> tuple[Any, ...]:
+        """:meth:`_state` and ``path.derivatives(u)`` at its u (side "right", shape
+        (4, n, dim)) where the closed form evaluates exactly that on its way, else None:
+        the planner's margins need both, and would evaluate the path twice."""
+        return (*self._state(tau), None)
+
     def _time(self, u: np.ndarray) -> np.ndarray:
         raise NotImplementedError
 
@@ -315,6 +321,15 @@ class AxisMotionArc(Segment):
         )
 
     def _state(self, tau: np.ndarray):
+        return self._axis_state(tau)[:4]
+
+    def _state_derivs(self, tau: np.ndarray):
+        if type(self)._state is not AxisMotionArc._state:  # a subclass's own closed form
+            return super()._state_derivs(tau)
+        return self._axis_state(tau)
+
+    def _axis_state(self, tau: np.ndarray):
+        """(u, s, w, z, path.derivatives(u) or None): see :meth:`Segment._state_derivs`."""
         k = self.axis
         x, v, a = self.axis_motion(tau)
         u = self._u_of_x(x)
@@ -326,15 +341,17 @@ class AxisMotionArc(Segment):
             side = "left" if u[0] >= self.u_end else "right"
             d = np.array(self.path._derivatives_at(min(max(float(u[0]), 0.0), 1.0),
                                                    side))[:, None, :]
+            right = None  # (lists of floats: not the array form's values to reuse)
         else:
-            d = self.path.derivatives(u)
+            d = right = self.path.derivatives(u)
             end = u >= self.u_end
             if end.any():
+                d = right.copy()
                 d[:, end] = self.path.derivatives(u[end], "left")
         s, w, z = axis_rates(v, a, self.j, d[1][:, k], d[2][:, k], d[3][:, k])
         if self._passages():
             self._rates_near_passage(u, tau, s, w, z)
-        return u, s, w, z
+        return u, s, w, z, right
 
     def _gl(self, order: int, weight: np.ndarray, u_e: float, du: np.ndarray) -> np.ndarray:
         """int_0^1 weight(sigma) x_k^(order)(u_e + sigma du) d sigma (Gauss-Legendre)."""
@@ -439,15 +456,25 @@ class SpeedArc(Segment):
     def constants(self) -> dict[str, Any]:
         return {"feed": self.feed}
 
+    def _l0(self) -> float:
+        """The arc length at u_start, computed once per segment (a pure function of the
+        path and u_start, which a segment never changes)."""
+        cached = self.__dict__.get("_l0_cache")
+        if cached is None:
+            cached = self.__dict__["_l0_cache"] = float(self.path.arc_length_at(self.u_start))
+        return cached
+
     def _state(self, tau: np.ndarray):
-        L0 = float(self.path.arc_length_at(self.u_start))
-        u = self.path.u_at_arc_length(L0 + self.feed * tau)
+        return self._state_derivs(tau)[:4]
+
+    def _state_derivs(self, tau: np.ndarray):
+        u = self.path.u_at_arc_length(self._l0() + self.feed * tau)
         u = np.clip(u, self.u_start, self.u_end)
-        return (u, *speed_arc_state(self.path, self.feed, u))
+        d = self.path.derivatives(u)  # (speed_arc_state's own evaluation)
+        return (u, *speed_arc_rates(d, self.feed, self.feed**2), d)
 
     def _time(self, u: np.ndarray) -> np.ndarray:
-        L0 = float(self.path.arc_length_at(self.u_start))
-        return (self.path.arc_length_at(u) - L0) / self.feed
+        return (self.path.arc_length_at(u) - self._l0()) / self.feed
 
     def to_dict(self) -> dict[str, Any]:
         d = super().to_dict()

@@ -188,12 +188,13 @@ class SpanModel:
         rows = np.arange(len(u))
         return lo[rows, klo], klo, hi[rows, khi], khi
 
-    def kinematics(self, u, s, w, z, side: str = "right"):
+    def kinematics(self, u, s, w, z, side: str = "right", geometry=None):
         """Axis jerk j (n, dim), acceleration a (n, dim), feed (n,), slopes x1 (n, dim), N.
 
+        ``geometry``: ``self.geometry(u, side)`` where the caller has it already.
         A state at infinite u-dot (a quotient by x_k' = 0) gives NaN (inf * 0) quietly:
         the callers read NaN as a crossing."""
-        x1, x2, x3 = self.geometry(u, side)
+        x1, x2, x3 = self.geometry(u, side) if geometry is None else geometry
         s2 = s[:, None]
         w2 = w[:, None]
         with np.errstate(invalid="ignore"):

@@ -59,12 +59,25 @@ def scan(model: SpanModel, arc: Segment, tau_max: float, why: str, c: Control, m
         m_tr = allm[:, tcs].min(axis=1)
         allm[:, tcs] = np.inf
 
+    memo: dict[float, np.ndarray] = {}
+
+    def margin_row(t):
+        # each row once: brentq evaluates its bracket's ends again, which the scan has
+        # just evaluated, and the columns of one cell share their rows (t = 0 is left
+        # out: -0.0 would find 0.0's row)
+        if t == 0:
+            return _margin_row(model, arc, c, mode, t, barrier, csj)
+        row = memo.get(t)
+        if row is None:
+            row = memo[t] = _margin_row(model, arc, c, mode, t, barrier, csj)
+        return row
+
     def f_tr(t):
-        row = _margin_row(model, arc, c, mode, t, barrier, csj).tolist()
+        row = margin_row(t).tolist()
         return min(_nan_to_num(row[col]) for col in tcs) + CROSS_TOL / 2
 
     def f(t, col):
-        m = _margin_row(model, arc, c, mode, t, barrier, csj)[col]
+        m = margin_row(t)[col]
         return -1.0 if np.isnan(m) else m + CROSS_TOL / 2
 
     bad = allm < -CROSS_TOL

@@ -12,7 +12,7 @@ import numpy as np
 from ...arcs import AxisMotionArc, Segment, State
 from ...limits import axis_name
 from .._phase import Control, SpanModel
-from .trajectory import LandingSet, _arc_state
+from .trajectory import LandingSet, _arc_state_derivs
 
 #: the margin label of a breakpoint state whose jerk interval past the breakpoint is
 #: empty (VSC2): x_k''' jumps there, so a state admissible before it may not be after
@@ -40,8 +40,10 @@ def _margins(model: SpanModel, arc: Segment, c: Control, mode: int, tau: np.ndar
     violation column is the margin to the constant-speed jerk arcs (:data:`CSJ_LABEL`),
     which is no limit: it is only ever tracked.
     """
-    u, s, w, z = _arc_state(arc, tau)
-    j, a, feed, x1, N = model.kinematics(u, s, w, z, side)
+    u, s, w, z, d = _arc_state_derivs(arc, tau)
+    # the path's derivatives at u where the arc's state evaluated them (the same call)
+    geom = (d[1], d[2], d[3]) if d is not None and side == "right" else None
+    j, a, feed, x1, N = model.kinematics(u, s, w, z, side, geometry=geom)
     if side == "right" and len(model.breaks) and arc.u_end > arc.u_start:
         # an arc that ends on a breakpoint is on the span before it up to its end (the
         # state past the breakpoint is judged by the control choice there, VSC2)
@@ -81,7 +83,7 @@ def _margins(model: SpanModel, arc: Segment, c: Control, mode: int, tau: np.ndar
         viol.append(bm[:, None])
         vlabels.append("backward trajectory")
     if csj:
-        star = model.csj_speed(model.geometry(u, side)[2])
+        star = model.csj_speed((geom or model.geometry(u, side))[2])
         with np.errstate(invalid="ignore"):  # no such arc (every x_k''' = 0): no margin
             viol.append(np.where(np.isfinite(star), (star - s) / star, np.inf)[:, None])
         vlabels.append(CSJ_LABEL)

@@ -140,22 +140,35 @@ def _s_at_u_one(arc: Segment, u: float) -> float:
 
 
 def _arc_state(arc: Segment, tau: np.ndarray):
+    return _arc_state_derivs(arc, tau)[:4]
+
+
+def _arc_state_derivs(arc: Segment, tau: np.ndarray):
+    """(u, s, w, z) of ``arc`` at local times ``tau`` (the stored start state at tau = 0)
+    and ``path.derivatives(u)`` at that u (side "right") where the arc's closed form has
+    evaluated it on its way (see ``Segment._state_derivs``), else None."""
     tau = np.atleast_1d(np.asarray(tau, dtype=float))
-    u, s, w, z = arc._state(tau)
+    u, s, w, z, d = arc._state_derivs(tau)
     if isinstance(arc, AxisMotionArc):
         m = tau == 0
         if m.any():
+            u0 = u
             u = np.where(m, arc.start.u, u)
             s = np.where(m, arc.start.s, s)
             w = np.where(m, arc.start.w, w)
-    return u, s, w, z
+            if d is not None and not np.array_equal(u, u0):
+                d = None  # derivatives at another u than the stored start's
+    return u, s, w, z, d
 
 
 def cut(arc: Segment, tau_lo: float, tau_hi: float) -> Segment:
     """The part of ``arc`` between local times tau_lo and tau_hi, with exact states."""
-    lo = _arc_state(arc, np.array([tau_lo]))
+    if tau_lo == 0:  # the stored start (its state at tau = 0 is not needed)
+        st_lo = arc.start
+    else:
+        lo = _arc_state(arc, np.array([tau_lo]))
+        st_lo = State(float(lo[0][0]), float(lo[1][0]), float(lo[2][0]))
     hi = _arc_state(arc, np.array([tau_hi]))
-    st_lo = arc.start if tau_lo == 0 else State(float(lo[0][0]), float(lo[1][0]), float(lo[2][0]))
     st_hi = State(float(hi[0][0]), float(hi[1][0]), float(hi[2][0]))
     t0 = arc.t_start + tau_lo
     t1 = arc.t_start + tau_hi
