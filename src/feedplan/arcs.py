@@ -467,9 +467,13 @@ class SpeedArc(Segment):
     def _state(self, tau: np.ndarray):
         return self._state_derivs(tau)[:4]
 
+    def _u_at(self, tau: np.ndarray) -> np.ndarray:
+        """u at local times ``tau`` (an array)."""
+        return np.clip(self.path.u_at_arc_length(self._l0() + self.feed * tau),
+                       self.u_start, self.u_end)
+
     def _state_derivs(self, tau: np.ndarray):
-        u = self.path.u_at_arc_length(self._l0() + self.feed * tau)
-        u = np.clip(u, self.u_start, self.u_end)
+        u = self._u_at(tau)
         d = self.path.derivatives(u)  # (speed_arc_state's own evaluation)
         return (u, *speed_arc_rates(d, self.feed, self.feed**2), d)
 

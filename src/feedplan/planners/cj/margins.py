@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ...arcs import AxisMotionArc, Segment, State
+from ...arcs import AxisMotionArc, Segment, SpeedArc, State, speed_arc_rates
 from ...limits import axis_name
 from .._phase import Control, SpanModel
 from .trajectory import LandingSet, _arc_state_derivs
@@ -97,7 +97,10 @@ def _margin_row(model: SpanModel, arc: Segment, c: Control, mode: int, t: float,
     per plan. A jerk or acceleration arc inside its range is evaluated in floats (the
     same formulas, a tenth of the cost of the array path); its start, its end and
     passage arcs take the array path, which handles them."""
-    row = None if csj else _axis_arc_row(model, arc, c, mode, t, barrier)
+    row = None
+    if not csj:
+        row = (_axis_arc_row(model, arc, c, mode, t, barrier) if type(arc) is AxisMotionArc
+               else _speed_arc_row(model, arc, c, mode, t, barrier))
     if row is not None:
         return row
     sw, vi, _, _ = _margins(model, arc, c, mode, np.array([t]), barrier, csj=csj)
@@ -122,6 +125,31 @@ def _axis_arc_row(model, arc, c, mode, t, barrier) -> np.ndarray | None:
         return None
     w = (acc - x2[k] * s * s) / x1[k]
     z = (arc.j - x3[k] * s**3 - 3 * x2[k] * s * w) / x1[k]
+    return _state_row(model, c, mode, u, s, w, z, x1, x2, x3, barrier)
+
+
+def _speed_arc_row(model, arc, c, mode, t, barrier) -> np.ndarray | None:
+    """:func:`_margin_row` on a SpeedArc before its end: its u as the array path finds
+    it, the path's derivatives there in their float form (equal to the array form bit
+    for bit), s, w and z by ``speed_arc_rates`` on those (the same arrays' shapes and
+    operations) and the margins in floats; None at t = 0 and at the arc's end (a
+    breakpoint there is judged on its left side)."""
+    if type(arc) is not SpeedArc or not t > 0.0:
+        return None
+    u = float(arc._u_at(np.array([t]))[0])
+    if not u < arc.u_end:
+        return None
+    rows = model.path._derivatives_at(u, "right")
+    d = np.array(rows).reshape(4, 1, model.dim)  # as path.derivatives at one u
+    s, w, z = (float(q[0]) for q in speed_arc_rates(d, arc.feed, arc.feed**2))
+    if not abs(s) < 1e100:  # s**3 of a float raises OverflowError (arrays give inf)
+        return None
+    return _state_row(model, c, mode, u, s, w, z, rows[1], rows[2], rows[3], barrier)
+
+
+def _state_row(model, c, mode, u, s, w, z, x1, x2, x3, barrier) -> np.ndarray:
+    """The margins of :func:`_margins` at one state (u, s, w, z) with the path's
+    derivatives x1, x2, x3 there (lists of floats), in floats."""
     dim, inf = model.dim, np.inf
     J, A, eps = model.J_list, model.A_list, model.eps_slope
     sw_m, vi_m, am = [inf] * dim, [inf] * dim, []
