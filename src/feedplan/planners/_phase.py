@@ -164,14 +164,15 @@ class SpanModel:
         return d[1], d[2], d[3]
 
     def z_interval(self, u, s, w, side: str = "right", skip_hi: int | None = None,
-                   skip_lo: int | None = None):
+                   skip_lo: int | None = None, geometry=None):
         """(zlo, klo, zhi, khi): J- and J+ and their binding axes, vectorized.
 
-        ``skip_hi`` / ``skip_lo``: an axis whose upper / lower z-bound is left out."""
+        ``skip_hi`` / ``skip_lo``: an axis whose upper / lower z-bound is left out.
+        ``geometry``: ``self.geometry(u, side)`` where the caller has it already."""
         u = np.atleast_1d(u)
         s = np.atleast_1d(s)[:, None]
         w = np.atleast_1d(w)[:, None]
-        x1, x2, x3 = self.geometry(u, side)
+        x1, x2, x3 = self.geometry(u, side) if geometry is None else geometry
         N = x3 * s**3 + 3 * x2 * s * w
         ok = (np.abs(x1) > self.eps_slope) & self.active[None, :]
         with np.errstate(divide="ignore", invalid="ignore"):
@@ -204,9 +205,10 @@ class SpanModel:
         feed = np.linalg.norm(x1, axis=1) * s
         return j, a, feed, x1, N
 
-    def feed_rate(self, u: float, s: float, w: float) -> float:
-        """d(feed)/dt = sigma' s^2 + sigma w at one state."""
-        x1, x2, _ = (d[0] for d in self.geometry(np.array([u])))
+    def feed_rate(self, u: float, s: float, w: float, geometry=None) -> float:
+        """d(feed)/dt = sigma' s^2 + sigma w at one state (``geometry``: the rows of
+        ``self.geometry(np.array([u]))`` where the caller has them already)."""
+        x1, x2, _ = (d[0] for d in self.geometry(np.array([u]))) if geometry is None else geometry
         sig = float(np.linalg.norm(x1))
         sig1 = float(x1 @ x2) / sig
         return sig1 * s * s + sig * w

@@ -59,6 +59,9 @@ class SpanView(Path):
         w0 = self._width[0]
         self._v0 = float(np.clip((self.a - self._edges[0]) / w0, 0.0, 1.0))
         self._v1 = float(np.clip((self.b - self._edges[0]) / w0, 0.0, 1.0))
+        # the chain-rule factors r**k of one piece (the floats _derivs's orders use)
+        r = self._v1 - self._v0
+        self._r_powers = np.array([r**k for k in range(4)]).reshape(4, 1, 1)
         self._batch = PieceBatch(self.pieces, self.dim) if len(self.pieces) > 1 else None
         self._edges_list = self._edges.tolist()
         self._s0 = self._arc_at_global(np.array([self.a]))[0]
@@ -85,8 +88,8 @@ class SpanView(Path):
             v = _clip01(self._v0 + r * _clip01(x))
             p = self.pieces[0]
             if orders == (0, 1, 2, 3):  # (each family's all-orders form rounds as its
-                d = p._derivatives(v, side)  # one-order forms: test_paths)
-                return np.stack([d[k] * r**k for k in orders])
+                # one-order forms: test_paths); order k scaled by r**k, one product each
+                return p._derivatives(v, side) * self._r_powers
             return np.stack([p._evaluate(v, k, side) * r**k for k in orders])
         # several pieces: all at once, through the batch tables of the view's pieces
         u = self._global(np.real(x)) + (1j * self.scale * np.imag(x) if np.iscomplexobj(x)

@@ -119,17 +119,19 @@ def decide(model: SpanModel, st: State, mode: int, side: str = "right",
     skip = next((a for k, a in ign if k == "jerk"), None)
     acc_ig = {a for k, a in ign if k == "accel"}
     feed_ig = any(k == "feed" for k, _ in ign)
+    geom = model.geometry(np.array([st.u]), side)  # (once: the interval and the bounds)
     zlo_1, klo_1, zhi_1, khi_1 = model.z_interval(np.array([st.u]), np.array([st.s]),
                                                   np.array([st.w]), side,
                                                   skip_hi=skip if mode < 0 else None,
-                                                  skip_lo=skip if mode > 0 else None)
+                                                  skip_lo=skip if mode > 0 else None,
+                                                  geometry=geom)
     zlo, klo, zhi, khi = float(zlo_1[0]), int(klo_1[0]), float(zhi_1[0]), int(khi_1[0])
     if not np.isfinite(zhi) and not np.isfinite(zlo):
         return "no axis can control the jerk here"
     ztol = 1e-9 * (abs(zlo) + abs(zhi) + 1.0) if np.isfinite(zlo + zhi) else 1e-9
     upper: list[tuple[float, Control]] = [(zhi, Control("J", khi, 0))]
     lower: list[tuple[float, Control]] = [(zlo, Control("J", klo, 0))]
-    x1, x2, x3 = (d[0] for d in model.geometry(np.array([st.u]), side))
+    x1, x2, x3 = (d[0] for d in geom)
     N = x3 * st.s**3 + 3 * x2 * st.s * st.w
     if model.A is not None:
         a = x2 * st.s**2 + x1 * st.w
@@ -148,7 +150,8 @@ def decide(model: SpanModel, st: State, mode: int, side: str = "right",
     if model.V is not None and not feed_ig:
         sig = float(np.linalg.norm(x1))
         if model.V - sig * st.s <= 1e-9 * model.V:
-            fdot = model.feed_rate(st.u, st.s, st.w)
+            fdot = model.feed_rate(st.u, st.s, st.w,
+                                   geometry=(x1, x2, x3) if side == "right" else None)
             if fdot > 1e-6 * model.V / model.t_scale:
                 return "VLS3 (feed)"  # reached off the speed arc
             upper.append((model.z_speed_arc(st.u), Control("V")))
