@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 import feedplan as fp
-from feedplan.arcs import AxisMotionArc, SpeedArc, State
+from feedplan.arcs import AxisMotionArc, SpeedArc, State, speed_arc_state
 from feedplan.paths.composite import Composite
 from feedplan.planners._phase import Control, SpanModel
 from feedplan.planners._view import SpanView
@@ -79,3 +79,18 @@ def test_an_arc_state_hands_back_the_derivatives_it_evaluated(index):
             assert np.array_equal(a, b, equal_nan=True)
         if isinstance(arc, AxisMotionArc):  # one point: the float form, nothing to hand back
             assert arc._state_derivs(np.array([0.5 * tau_max]))[4] is None
+
+
+@pytest.mark.parametrize("index", range(4))
+def test_a_feed_arc_state_at_one_point_rounds_as_the_array_form(index):
+    # reference: speed_arc_state and path.derivatives on the arc's u (the array forms);
+    # the one-point state evaluates the path by its float form instead
+    path = _paths()[index]
+    model = SpanModel(path, LIMITS, 0.0, 1.0)
+    arc, tau_max, _ = build_arc(model, Control("V"), State(0.1, 1.0, 0.0), 0.0)
+    for t in np.linspace(0.0, tau_max, 17).tolist():
+        u, s, w, z, d = arc._state_derivs(np.array([t]))
+        assert np.array_equal(u, arc._u_at(np.array([t])))
+        assert np.array_equal(d, path.derivatives(u))
+        for got, want in zip((s, w, z), speed_arc_state(path, arc.feed, u), strict=True):
+            assert np.array_equal(got, want)

@@ -474,7 +474,13 @@ class SpeedArc(Segment):
 
     def _state_derivs(self, tau: np.ndarray):
         u = self._u_at(tau)
-        d = self.path.derivatives(u)  # (speed_arc_state's own evaluation)
+        if u.shape == (1,) and 0.0 <= u[0] <= 1.0:
+            # the planner's one-point states: the paths' one-point form (equal to the
+            # array form bit for bit), in the array form's shape
+            d = np.array(self.path._derivatives_at(float(u[0]), "right")).reshape(
+                4, 1, self.path.dim)
+        else:
+            d = self.path.derivatives(u)  # (speed_arc_state's own evaluation)
         return (u, *speed_arc_rates(d, self.feed, self.feed**2), d)
 
     def _time(self, u: np.ndarray) -> np.ndarray:

@@ -94,7 +94,11 @@ def _starts_on_passage(model: SpanModel, arc: Segment) -> bool:
     third derivative of u is 0/0 in closed form."""
     if not isinstance(arc, AxisMotionArc):
         return False
-    return abs(float(model.path.evaluate(arc.u_start, 1)[arc.axis])) <= 1e3 * model.eps_slope
+    u = float(arc.u_start)
+    # (the one-axis float form of path.evaluate(u, 1)[axis], the same roundings)
+    x1 = (model.path._evaluate_axis(u, 1, "right", arc.axis) if 0.0 <= u <= 1.0
+          else float(model.path.evaluate(u, 1)[arc.axis]))
+    return abs(x1) <= 1e3 * model.eps_slope
 
 
 def _ignored(label: str | None) -> tuple[str, int | None]:

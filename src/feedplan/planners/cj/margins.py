@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ...arcs import AxisMotionArc, Segment, SpeedArc, State, speed_arc_rates
+from ...arcs import AxisMotionArc, Segment, SpeedArc, State
 from ...limits import axis_name
 from .._phase import Control, SpanModel
 from .trajectory import LandingSet, _arc_state_derivs
@@ -129,19 +129,17 @@ def _axis_arc_row(model, arc, c, mode, t, barrier) -> np.ndarray | None:
 
 
 def _speed_arc_row(model, arc, c, mode, t, barrier) -> np.ndarray | None:
-    """:func:`_margin_row` on a SpeedArc before its end: its u as the array path finds
-    it, the path's derivatives there in their float form (equal to the array form bit
-    for bit), s, w and z by ``speed_arc_rates`` on those (the same arrays' shapes and
-    operations) and the margins in floats; None at t = 0 and at the arc's end (a
-    breakpoint there is judged on its left side)."""
+    """:func:`_margin_row` on a SpeedArc before its end: its state and the path's
+    derivatives there as the array path finds them (``SpeedArc._state_derivs``), the
+    margins in floats; None at t = 0 and at the arc's end (a breakpoint there is judged
+    on its left side)."""
     if type(arc) is not SpeedArc or not t > 0.0:
         return None
-    u = float(arc._u_at(np.array([t]))[0])
+    u1, s1, w1, z1, d = arc._state_derivs(np.array([t]))  # (its one-point form)
+    u, s, w, z = float(u1[0]), float(s1[0]), float(w1[0]), float(z1[0])
     if not u < arc.u_end:
         return None
-    rows = model.path._derivatives_at(u, "right")
-    d = np.array(rows).reshape(4, 1, model.dim)  # as path.derivatives at one u
-    s, w, z = (float(q[0]) for q in speed_arc_rates(d, arc.feed, arc.feed**2))
+    rows = d[:, 0].tolist()
     if not abs(s) < 1e100:  # s**3 of a float raises OverflowError (arrays give inf)
         return None
     return _state_row(model, c, mode, u, s, w, z, rows[1], rows[2], rows[3], barrier)
