@@ -94,8 +94,8 @@ def _margin_row(model: SpanModel, arc: Segment, c: Control, mode: int, t: float,
                 barrier: LandingSet | None, csj: bool = False) -> np.ndarray:
     """Every margin of :func:`_margins` (switch columns, then violation columns) at the
     one local time ``t``: what the root finders on an arc evaluate, a few hundred times
-    per plan. A jerk or acceleration arc inside its range is evaluated in floats (the
-    same formulas, a tenth of the cost of the array path); its start, its end and
+    per plan. A jerk, acceleration or feed arc inside its range is evaluated in floats
+    (the same formulas, a tenth of the cost of the array path); its start, its end and
     passage arcs take the array path, which handles them."""
     row = None
     if not csj:
