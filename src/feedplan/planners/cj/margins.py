@@ -9,10 +9,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from ...arcs import AxisMotionArc, Segment, State
+from ...arcs import AxisMotionArc, Segment, SpeedArc, State
 from ...limits import axis_name
 from .._phase import Control, SpanModel
-from .trajectory import LandingSet, _arc_state
+from .trajectory import LandingSet, _arc_state_derivs
 
 #: the margin label of a breakpoint state whose jerk interval past the breakpoint is
 #: empty (VSC2): x_k''' jumps there, so a state admissible before it may not be after
@@ -40,8 +40,10 @@ def _margins(model: SpanModel, arc: Segment, c: Control, mode: int, tau: np.ndar
     violation column is the margin to the constant-speed jerk arcs (:data:`CSJ_LABEL`),
     which is no limit: it is only ever tracked.
     """
-    u, s, w, z = _arc_state(arc, tau)
-    j, a, feed, x1, N = model.kinematics(u, s, w, z, side)
+    u, s, w, z, d = _arc_state_derivs(arc, tau)
+    # the path's derivatives at u where the arc's state evaluated them (the same call)
+    geom = (d[1], d[2], d[3]) if d is not None and side == "right" else None
+    j, a, feed, x1, N = model.kinematics(u, s, w, z, side, geometry=geom)
     if side == "right" and len(model.breaks) and arc.u_end > arc.u_start:
         # an arc that ends on a breakpoint is on the span before it up to its end (the
         # state past the breakpoint is judged by the control choice there, VSC2)
@@ -81,7 +83,7 @@ def _margins(model: SpanModel, arc: Segment, c: Control, mode: int, tau: np.ndar
         viol.append(bm[:, None])
         vlabels.append("backward trajectory")
     if csj:
-        star = model.csj_speed(model.geometry(u, side)[2])
+        star = model.csj_speed((geom or model.geometry(u, side))[2])
         with np.errstate(invalid="ignore"):  # no such arc (every x_k''' = 0): no margin
             viol.append(np.where(np.isfinite(star), (star - s) / star, np.inf)[:, None])
         vlabels.append(CSJ_LABEL)
@@ -92,10 +94,13 @@ def _margin_row(model: SpanModel, arc: Segment, c: Control, mode: int, t: float,
                 barrier: LandingSet | None, csj: bool = False) -> np.ndarray:
     """Every margin of :func:`_margins` (switch columns, then violation columns) at the
     one local time ``t``: what the root finders on an arc evaluate, a few hundred times
-    per plan. A jerk or acceleration arc inside its range is evaluated in floats (the
-    same formulas, a tenth of the cost of the array path); its start, its end and
+    per plan. A jerk, acceleration or feed arc inside its range is evaluated in floats
+    (the same formulas, a tenth of the cost of the array path); its start, its end and
     passage arcs take the array path, which handles them."""
-    row = None if csj else _axis_arc_row(model, arc, c, mode, t, barrier)
+    row = None
+    if not csj:
+        row = (_axis_arc_row(model, arc, c, mode, t, barrier) if type(arc) is AxisMotionArc
+               else _speed_arc_row(model, arc, c, mode, t, barrier))
     if row is not None:
         return row
     sw, vi, _, _ = _margins(model, arc, c, mode, np.array([t]), barrier, csj=csj)
@@ -120,6 +125,29 @@ def _axis_arc_row(model, arc, c, mode, t, barrier) -> np.ndarray | None:
         return None
     w = (acc - x2[k] * s * s) / x1[k]
     z = (arc.j - x3[k] * s**3 - 3 * x2[k] * s * w) / x1[k]
+    return _state_row(model, c, mode, u, s, w, z, x1, x2, x3, barrier)
+
+
+def _speed_arc_row(model, arc, c, mode, t, barrier) -> np.ndarray | None:
+    """:func:`_margin_row` on a SpeedArc before its end: its state and the path's
+    derivatives there as the array path finds them (``SpeedArc._state_derivs``), the
+    margins in floats; None at t = 0 and at the arc's end (a breakpoint there is judged
+    on its left side)."""
+    if type(arc) is not SpeedArc or not t > 0.0:
+        return None
+    u1, s1, w1, z1, d = arc._state_derivs(np.array([t]))  # (its one-point form)
+    u, s, w, z = float(u1[0]), float(s1[0]), float(w1[0]), float(z1[0])
+    if not u < arc.u_end:
+        return None
+    rows = d[:, 0].tolist()
+    if not abs(s) < 1e100:  # s**3 of a float raises OverflowError (arrays give inf)
+        return None
+    return _state_row(model, c, mode, u, s, w, z, rows[1], rows[2], rows[3], barrier)
+
+
+def _state_row(model, c, mode, u, s, w, z, x1, x2, x3, barrier) -> np.ndarray:
+    """The margins of :func:`_margins` at one state (u, s, w, z) with the path's
+    derivatives x1, x2, x3 there (lists of floats), in floats."""
     dim, inf = model.dim, np.inf
     J, A, eps = model.J_list, model.A_list, model.eps_slope
     sw_m, vi_m, am = [inf] * dim, [inf] * dim, []
