@@ -13,11 +13,10 @@ A = 1000 mm/s^2, J = 2e4 mm/s^3 (those of ``bench_programs.py``).
 from __future__ import annotations
 
 import argparse
-import time
 from pathlib import Path
 
 import numpy as np
-from bench_programs import LIMITS, read
+from bench_programs import planned, read
 
 import feedplan
 from feedplan.planners import driver
@@ -35,15 +34,12 @@ def main() -> None:
     ap.add_argument("--workers", type=int, default=1)
     args = ap.parse_args()
     prog, _ = read(Path(args.program))
-    limits = LIMITS
     plans = {}
     for reuse in (True, False):
         driver.REUSE_CONGRUENT = reuse
-        c0 = time.process_time()
-        plan = feedplan.plan_program(prog, limits, workers=args.workers, progress=False)
-        cpu = time.process_time() - c0
+        plan, cpu = planned(prog, args.workers)
         spans = plan.diagnostics["spans"]
-        print(f"reuse {'on ' if reuse else 'off'}: plan CPU {cpu:.1f} s (this process), "
+        print(f"reuse {'on ' if reuse else 'off'}: plan CPU {cpu:.1f} s (with its workers), "
               f"{len(spans)} spans, {sum('congruent_to' in s for s in spans)} reused, "
               f"total {plan.total_time:.6f} s")
         plans[reuse] = plan

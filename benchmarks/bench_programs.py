@@ -129,6 +129,15 @@ def cpu_time() -> float:
     return t.user + t.system + t.children_user + t.children_system
 
 
+def planned(prog: feedplan.GcodeProgram, workers: int = 1,
+            limits: feedplan.Limits = LIMITS) -> tuple[feedplan.Plan, float]:
+    """The default plan of ``prog`` through ``feedplan.plan_program`` and its CPU time
+    [s] (:func:`cpu_time`: this process and its pool workers)."""
+    c0 = cpu_time()
+    plan = feedplan.plan_program(prog, limits, workers=workers, progress=False)
+    return plan, cpu_time() - c0
+
+
 def run(name: str, row: str, prog: feedplan.GcodeProgram, limits: feedplan.Limits,
         args: argparse.Namespace, messages: list[str]) -> bool:
     """Plan, verify and print one table row; True when planning failed."""

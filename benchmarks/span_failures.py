@@ -17,9 +17,8 @@ import collections
 import time
 from pathlib import Path
 
-from bench_programs import LIMITS, read
+from bench_programs import planned, read
 
-import feedplan
 from feedplan.planners import driver
 
 
@@ -28,7 +27,6 @@ def main() -> None:
     ap.add_argument("program")
     args = ap.parse_args()
     prog, _ = read(Path(args.program))
-    limits = LIMITS
     run_task = driver._run_task
     tasks: list[dict] = []
 
@@ -41,9 +39,8 @@ def main() -> None:
         return res
 
     driver._run_task = recorded
-    c0 = time.process_time()
-    feedplan.plan_program(prog, limits, workers=1, progress=False)
-    print(f"plan CPU {time.process_time() - c0:.1f} s")
+    _, cpu = planned(prog)
+    print(f"plan CPU {cpu:.1f} s")
     ok = [t for t in tasks if t["ok"]]
     bad = [t for t in tasks if not t["ok"]]
     print(f"{len(tasks)} planning tasks: {len(ok)} planned ({sum(t['cpu'] for t in ok):.1f} s "

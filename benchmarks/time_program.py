@@ -16,10 +16,9 @@ from __future__ import annotations
 
 import argparse
 import statistics
-import time
 from pathlib import Path
 
-from bench_programs import LIMITS, read
+from bench_programs import planned, read
 
 import feedplan
 
@@ -30,12 +29,10 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=3)
     args = ap.parse_args()
     prog, _ = read(Path(args.program))
-    limits = LIMITS
     times = []
     for _ in range(args.repeat):
-        c0 = time.process_time()
-        plan = feedplan.plan_program(prog, limits, workers=1, progress=False)
-        times.append(time.process_time() - c0)
+        plan, cpu = planned(prog)
+        times.append(cpu)
     machining = feedplan.cycle_time(plan).machining
     cpu = statistics.median(times)
     print(f"{feedplan.__file__}: median {cpu:.3f} s CPU "
