@@ -438,17 +438,24 @@ def test_axis_forms_of_brackets_equal_the_array_form(families):
     at = np.arange(lo.size)
     x = lo + (hi - lo) * RNG.random(lo.size)
     calls = 0
-    evaluate_fixed = c._batch.evaluate_fixed
+    evaluate_fixed, fixed_axes = c._batch.evaluate_fixed, c._batch.fixed_axes
+    made = []  # the constants the forms gather (once, when they are made)
 
-    def counted(*args):
+    def gathered(*args):
+        made.append(fixed_axes(*args))
+        return made[-1]
+
+    def counted(fx, *args):  # (evaluate_axis uses the same evaluation on its own)
         nonlocal calls
-        calls += 1
-        return evaluate_fixed(*args)
+        calls += fx is made[-1]
+        return evaluate_fixed(fx, *args)
 
-    c._batch.evaluate_fixed = counted
+    c._batch.fixed_axes = gathered
     forms = c._axis_forms(axes, lo, hi)
+    c._batch.fixed_axes = fixed_axes
+    c._batch.evaluate_fixed = counted
     piece = c.piece_index(lo)
-    fixed = c._batch.fixed_axes(piece, axes, [np.ones(lo.size)] * 2)
+    fixed = c._batch.fixed_axes(piece, axes, {0: np.ones(lo.size), 1: np.ones(lo.size)})
     assert (fixed is None) == (families == "all")
     for order in (0, 1):
         full = c._evaluate(x, order, "right")

@@ -31,23 +31,23 @@ _RUN_POINTS = 16
 @dataclass(frozen=True)
 class FixedAxes:
     """Per point (shape (n,) each) the constants of the one-axis form on its piece and
-    axis (:meth:`PieceBatch.fixed_axes`): the family, the point's entries of LIN and C,
-    the chain-rule factors of orders 0 and 1; a line's order-0 rotation term and its
-    whole order-1 value; an arc's angle law, its radius terms of orders 0 and 1 and
-    whether the axis is its first or second (``on``); a Bezier piece's coefficient of
-    each power on the axis, for orders 0 and 1 (``bez``)."""
+    axis (:meth:`PieceBatch.fixed_axes`), for the orders it was gathered for (the keys
+    of ``factor``): the family, the point's entries of LIN and C, the chain-rule factor
+    of each order; a line's value of each order but its order-0 terms in v (``line``:
+    the rotation term, and at order 1 the whole value); an arc's angle law, its radius
+    term of each order and whether the axis is its first or second (``on``); a Bezier
+    piece's coefficient of each power on the axis, per order (``bez``)."""
 
     kind: np.ndarray
     lin: np.ndarray
     c: np.ndarray
-    factor: list[np.ndarray]
-    line0: np.ndarray
-    line1: np.ndarray
+    factor: dict[int, np.ndarray]
+    line: dict[int, np.ndarray]
     a0: np.ndarray
     dth: np.ndarray
-    radius: list[np.ndarray]
+    radius: dict[int, np.ndarray]
     on: list[np.ndarray]
-    bez: list[list[np.ndarray]]
+    bez: dict[int, list[np.ndarray]]
 
 
 def _factors_positive(scale: dict[int, np.ndarray], orders: tuple[int, ...]) -> bool:
@@ -306,85 +306,41 @@ class PieceBatch:
         """Axis ``axes[i]`` (one axis per point, or one for all) of :meth:`evaluate` of
         one order without piece_first (the composite's form; ``factor`` its chain-rule
         factor of ``order``), shape (n,): the same arithmetic on that axis alone, each
-        family on its own rows. None where a point lies on a piece of another family
-        (the caller evaluates those by :meth:`evaluate`)."""
-        n = v.size
-        kind = self.kind.take(idx)
-        count = np.bincount(kind, minlength=4)
-        if count[0] or not _factors_positive({order: factor}, (order,)):
+        family on its own rows (:meth:`evaluate_fixed` on the constants of
+        :meth:`fixed_axes`). None where a point lies on a piece of another family (the
+        caller evaluates those by :meth:`evaluate`)."""
+        ax = np.broadcast_to(np.asarray(axes, dtype=np.intp), (v.size,))
+        fx = self.fixed_axes(idx, ax, {order: factor})
+        if fx is None:
             return None
-        ax = np.broadcast_to(np.asarray(axes, dtype=np.intp), (n,))
-        out = np.empty(n)
-        for fam in (1, 2, 3):
-            if not count[fam]:
-                continue
-            if count[fam] == n:
-                out = self._axis_family(fam, idx, v, order, factor, ax)
-                break
-            rows = np.flatnonzero(kind == fam)
-            out[rows] = self._axis_family(fam, idx.take(rows), v.take(rows), order,
-                                          factor.take(rows), ax.take(rows))
-        return out
-
-    def _axis_family(self, fam: int, idx: np.ndarray, v: np.ndarray, order: int,
-                     factor: np.ndarray, ax: np.ndarray) -> np.ndarray:
-        """:meth:`evaluate_axis` on points all of family ``fam``."""
-        q = idx * self.dim + ax  # each point's entry of the (piece, axis) tables
-        if fam == 3:  # Horner, as _beziers on one column
-            acc = np.zeros(v.size)
-            for col in self._bez_cols[order][::-1]:
-                acc *= v
-                acc += col.take(q)
-            return acc * factor
-        if fam == 1:
-            out = self._line_zero[order].take(ax)
-        else:
-            out = np.zeros(v.size)
-            # the rotation's entry on axis a or b (b written after a, as there): one trig
-            # function per point, negated as the rotated pair's entry is
-            on_b = ax == self.ax_b.take(idx)
-            on_a = (ax == self.ax_a.take(idx)) & ~on_b
-            for on, second in ((on_a, 0), (on_b, 1)):
-                sel = np.flatnonzero(on)
-                if not sel.size:
-                    continue
-                i = idx.take(sel)
-                th = self.a0.take(i) + self.dth.take(i) * v.take(sel)
-                t = _TRIG[second ^ (order % 2)](th)
-                f = self._r_dth[order].take(i) * factor.take(sel) if order else self.r.take(i)
-                val = f * t
-                out[sel] = -val if _ROT_NEGATED[second][order] else val
-        if order == 0:
-            out = out + self.lin.reshape(-1).take(q) * v
-            out = out + self.c.reshape(-1).take(q)
-        elif order == 1:
-            out = out + self.lin.reshape(-1).take(q) * factor
-        return out
+        return self.evaluate_fixed(fx, order, v, np.arange(v.size))
 
     def fixed_axes(self, idx: np.ndarray, ax: np.ndarray,
-                   factors: list[np.ndarray]) -> FixedAxes | None:
-        """The constants of :meth:`evaluate_axis` of orders 0 and 1 for points that stay
-        on pieces ``idx`` and axes ``ax`` (shape (n,)) while their parameter changes (a
-        root solve's iterates), with the chain-rule factors ``factors[order]``; None
-        where a point lies on a piece of another family."""
+                   factors: dict[int, np.ndarray]) -> FixedAxes | None:
+        """The constants of :meth:`evaluate_axis` of the orders ``factors`` holds (each
+        with its chain-rule factors) for points that stay on pieces ``idx`` and axes
+        ``ax`` (shape (n,)) while their parameter changes (a root solve's iterates);
+        None where a point lies on a piece of another family."""
         kind = self.kind.take(idx)
-        if np.any(kind == 0) or not _factors_positive({1: factors[1]}, (1,)):
+        if np.any(kind == 0) or not _factors_positive(factors, tuple(factors)):
             return None
         q = idx * self.dim + ax
         lin, c = self.lin.reshape(-1).take(q), self.c.reshape(-1).take(q)
         on_b = ax == self.ax_b.take(idx)
-        bez = [[col.reshape(-1).take(q) for col in self._bez_cols[k]] for k in (0, 1)]
+        line = {k: self._line_zero[k].take(ax) for k in factors}
+        if 1 in factors:
+            line[1] = line[1] + lin * factors[1]
         return FixedAxes(
-            kind=kind, lin=lin, c=c, factor=factors,
-            line0=self._line_zero[0].take(ax),
-            line1=self._line_zero[1].take(ax) + lin * factors[1],
+            kind=kind, lin=lin, c=c, factor=factors, line=line,
             a0=self.a0.take(idx), dth=self.dth.take(idx),
-            radius=[self.r.take(idx), self._r_dth[1].take(idx) * factors[1]],
-            on=[(ax == self.ax_a.take(idx)) & ~on_b, on_b], bez=bez)
+            radius={k: self._r_dth[k].take(idx) * f if k else self.r.take(idx)
+                    for k, f in factors.items()},
+            on=[(ax == self.ax_a.take(idx)) & ~on_b, on_b],
+            bez={k: [col.reshape(-1).take(q) for col in self._bez_cols[k]] for k in factors})
 
     def evaluate_fixed(self, fx: FixedAxes, order: int, v: np.ndarray,
                        at: np.ndarray) -> np.ndarray:
-        """:meth:`evaluate_axis` of ``order`` (0 or 1) at the points ``at`` of ``fx``
+        """:meth:`evaluate_axis` of ``order`` (one of ``fx``'s) at the points ``at`` of ``fx``
         (sorted positions, shape (m,)), at their piece parameters ``v``: the same
         arithmetic, on the constants :meth:`fixed_axes` gathered once."""
         every = at.size == fx.kind.size  # (at is then every position, in order)
@@ -408,18 +364,20 @@ class PieceBatch:
         def g(a: np.ndarray) -> np.ndarray:
             return a if every else a.take(pos)
 
-        if fam == 3:  # as _axis_family
+        if fam == 3:  # Horner, as _beziers on one column
             acc = np.zeros(v.size)
             for col in fx.bez[order][::-1]:
                 acc *= v
                 acc += g(col)
             return acc * g(fx.factor[order])
         if fam == 1:
-            if order == 1:
-                return g(fx.line1)
-            out = g(fx.line0)
+            out = g(fx.line[order])
+            if order:
+                return out
         else:
             out = np.zeros(v.size)
+            # the rotation's entry on axis a or b (b written after a, as there): one trig
+            # function per point, negated as the rotated pair's entry is
             for second in (0, 1):
                 sel = np.flatnonzero(g(fx.on[second]))
                 if not sel.size:
@@ -431,7 +389,9 @@ class PieceBatch:
         if order == 0:
             out = out + g(fx.lin) * v
             return out + g(fx.c)
-        return out + g(fx.lin) * g(fx.factor[1])
+        if order == 1:
+            return out + g(fx.lin) * g(fx.factor[1])
+        return out
 
     def evaluate_all_rows(self, idx: np.ndarray, v: np.ndarray, side: str,
                           orders: tuple[int, ...], scale: dict[int, np.ndarray], dtype: Any,

@@ -332,8 +332,8 @@ class Composite(Path):
             return base
         piece = self.piece_index(lo, side)
         fixed = piece == self.piece_index(hi, side)
-        fx = self._batch.fixed_axes(piece, axes, [self._width_powers[k].take(piece)
-                                                  for k in (0, 1)])
+        fx = self._batch.fixed_axes(piece, axes, {k: self._width_powers[k].take(piece)
+                                                  for k in (0, 1)})
         if fx is None:
             return base
         edge, width = self._edges.take(piece), self._width.take(piece)
