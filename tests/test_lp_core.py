@@ -203,8 +203,8 @@ def test_a_stall_that_moves_under_the_gradient_is_planned_with_relative_weights(
     # stop at the first such LP), and without them it is refused
     solve = _lp_core._LP.solve
 
-    def stalling(self, cost_a, aref, bref=None, box=_lp_core._INF):
-        a, b = solve(self, cost_a, aref, bref, box)
+    def stalling(self, cost_a, aref, bref=None, box=_lp_core._INF, lower=None):
+        a, b = solve(self, cost_a, aref, bref, box, lower)
         inner = slice(1, aref.size - 1)
         if np.allclose(cost_a[inner], -(1 / aref[inner]) / np.max(1 / aref[inner])):
             RELATIVE.append(self.count)

@@ -53,7 +53,9 @@ first LP of a grid gets the equality rows, the jerk rows of each interval end's 
 axis and the rows nearly active at the reference; violated rows are appended with their
 neighbourhood. Later LPs start from the previous basis (a few pivots each). After a
 coarse level the LPs carry an upper trust box a <= (1 + box) a_ref (doubled after a
-full step) so that the LP's vertex stays near the reference. The first LP of a grid is
+full step) so that the LP's vertex stays near the reference, and after a level's first
+LP a lower one, a >= (1 - lower) a_ref (``LOWER_BOX``); both shrink after a step the
+line search cut short (``SHORT_STEP``). The first LP of a grid is
 a cold solve whose cost grows about as n^2 (n stations); the later LPs about as n.
 
 The final profile is scaled in time (a, b -> a / lam^2, b / lam^2, lam - 1 of the order
@@ -146,6 +148,22 @@ RETRY_SIMPLEX_STRATEGY = 4
 #: trust region of the LPs that start from a coarse solution: a <= (1 + box) a_ref,
 #: box doubled after each full step (no lower bound: a = b = 0 stays feasible)
 TRUST_BOX = 0.25
+#: lower trust box of the later LPs of a level: a >= (1 - lower) a_ref (the reference is
+#: the iterate, feasible for its own tangent rows, so the LP stays feasible). Without it
+#: the linearized objective lets the LP's vertex drop u-dot^2 at stations that weigh
+#: little in it; the line search then cuts every step short (pcb2gcode's G64 chains:
+#: median step 0.34 of the LP's, a quarter of them below 0.1, 15-60 LPs a level)
+LOWER_BOX = 0.5
+#: the lower box after a full step grows by this factor, up to LOWER_BOX_MAX
+LOWER_BOX_GROWTH = 1.5
+LOWER_BOX_MAX = 0.9
+#: after a step the line search cut below SHORT_STEP of the LP's, both boxes shrink by
+#: BOX_SHRINK (not below BOX_FLOOR). On the 20 optimizer spans of a 300-line pcb2gcode
+#: excerpt: 602 -> 425 LPs, every span's station time equal or shorter (by up to 9.5e-5
+#: relative); on the suite's eleven curves the same LPs and times
+SHORT_STEP = 0.5
+BOX_SHRINK = 0.25
+BOX_FLOOR = 1e-3
 #: rows within this fraction of their bound at the reference enter the first LP
 ROW_KEEP = 0.8
 #: a violated row brings in every row of the stations this close to its own
@@ -745,17 +763,22 @@ class _LP:
         return np.bincount(mdl.index, weights=vals * x[self._entry_col], minlength=mdl.nrow)
 
     def solve(self, cost_a: np.ndarray, aref: np.ndarray, bref: np.ndarray | None = None,
-              box: float = _INF) -> tuple[np.ndarray, np.ndarray]:
+              box: float = _INF, lower: float | None = None) -> tuple[np.ndarray, np.ndarray]:
         """LP at the reference ``aref``; ``box`` keeps every interior a below
         (1 + box) a_ref (a trust region: the LP's vertex cannot jump far, so few left-out
-        rows are violated; no lower bound, so a = b = 0 stays feasible)."""
+        rows are violated), ``lower`` (where given) above (1 - lower) a_ref. Without
+        ``lower`` a = b = 0 stays feasible; with it the reference must be feasible for
+        its own tangent rows (an iterate is)."""
         mdl = self.model
         vals = mdl.values(aref)
         col_lower, col_upper = mdl.col_lower, mdl.col_upper
+        na = mdl.na
         if np.isfinite(box):
-            na = mdl.na
             col_upper = mdl.col_upper.copy()
             col_upper[1:na - 1] = np.minimum(mdl.col_upper[1:na - 1], (1 + box) * aref[1:na - 1])
+        if lower is not None:
+            col_lower = mdl.col_lower.copy()
+            col_lower[1:na - 1] = np.minimum((1 - lower) * aref[1:na - 1], col_upper[1:na - 1])
         if self.order.size == 0:
             self.order = self._initial_rows(vals, aref, bref)
         cost = np.zeros(mdl.ncol)
@@ -901,13 +924,18 @@ def _iterate(model: _Model, aref: np.ndarray, tol: float, max_iter: int,
             u=float(model.u[0]))
     hist = [model.time(a)]
     box = TRUST_BOX if bref is not None else _INF
+    lower = LOWER_BOX
     for _ in range(max_iter - 1):
         g = model.grad(a)
-        a1, b1 = lp.solve(g / np.max(np.abs(g)), a, box=box)
+        a1, b1 = lp.solve(g / np.max(np.abs(g)), a, box=box, lower=lower)
         d = a1 - a
         t = _line_search(model, a, d)
         if t == 1.0:
             box *= 2.0
+            lower = min(LOWER_BOX_MAX, lower * LOWER_BOX_GROWTH)
+        elif t < SHORT_STEP:
+            box = max(BOX_FLOOR, box * BOX_SHRINK)
+            lower = max(BOX_FLOOR, lower * BOX_SHRINK)
         if t < _MIN_STEP:
             break
         a_new = a + t * d
