@@ -296,6 +296,21 @@ class Path(ABC):
         sp = self.speed(nodes.ravel()).reshape(nodes.shape)
         return cum[i] + half * (sp @ _GL_W)
 
+    def _arc_length_and_speed(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`arc_length_at` and :meth:`speed` at ``u`` (in [0, 1]) from one
+        evaluation of the path's first derivative (the quadrature nodes and u together:
+        each value rounds as the two calls give it)."""
+        e, cum = self._arc_table
+        uu = np.clip(np.asarray(u, dtype=float), 0.0, 1.0)
+        i = np.clip(np.searchsorted(e, uu, side="right") - 1, 0, len(e) - 2)
+        lo = e[i]
+        half = 0.5 * (uu - lo)
+        nodes = (0.5 * (uu + lo))[..., None] + half[..., None] * _GL_X
+        sp = self.speed(np.concatenate([nodes.ravel(), np.ravel(u)]))
+        k = nodes.size
+        return (cum[i] + half * (sp[:k].reshape(nodes.shape) @ _GL_W),
+                sp[k:].reshape(np.shape(u)))
+
     def u_at_arc_length(self, s: Any) -> np.ndarray:
         """Inverse of :meth:`arc_length_at`: the u where L(u) = s (vectorized)."""
         e, cum = self._arc_table
@@ -304,8 +319,8 @@ class Path(ABC):
         lo, hi = e[i], e[i + 1]
         u = lo + (hi - lo) * np.where(cum[i + 1] > cum[i], (ss - cum[i]) / (cum[i + 1] - cum[i]), 0)
         for _ in range(30):  # safeguarded Newton inside the cell
-            f = self.arc_length_at(u) - ss
-            sp = self.speed(u)
+            length, sp = self._arc_length_and_speed(u)
+            f = length - ss
             step = np.where(sp > 0, f / np.where(sp > 0, sp, 1.0), 0.0)
             u_new = np.clip(u - step, lo, hi)
             if np.all(np.abs(u_new - u) <= 1e-15 * np.maximum(1.0, np.abs(u))):
