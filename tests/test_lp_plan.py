@@ -161,6 +161,29 @@ def test_time_law_is_continuous_at_every_joint(which, cj_profile):
         EX1, EX1_LIMITS, tl.StationData.from_profile(prof)))
 
 
+@pytest.mark.parametrize("which", ["sine", "cj"])
+@pytest.mark.parametrize("k_max", [(None, None), (3, None)])
+def test_end_choice_computes_only_entries_that_may_win(which, k_max, cj_profile):
+    """choose_ends leaves out the grid rows and refined minima that cannot win; its
+    choice is the one of every entry computed (the tables as its retries reuse them)."""
+    prof = sine_profile() if which == "sine" else cj_profile
+    data = tl.StationData.from_profile(prof)
+    _, per = tl.peak_need(EX1, EX1_LIMITS, data, (tl.End(1, 3.0), tl.End(1, 3.0)))
+    full = tuple(tl.EndTable(EX1, EX1_LIMITS, data, side) for side in (False, True))
+    for tb in full:
+        rows = np.arange(tb.ks.size)
+        tb.grid(rows)
+        tb.refine(rows)
+    tables = tuple(tl.EndTable(EX1, EX1_LIMITS, data, side) for side in (False, True))
+    assert (tl.choose_ends(EX1, EX1_LIMITS, data, per, k_max, tables)
+            == tl.choose_ends(EX1, EX1_LIMITS, data, per, k_max, full))
+    for tb, tf in zip(tables, full, strict=True):  # what was computed is computed alike
+        done = np.flatnonzero(tb.gridded)
+        assert np.array_equal(tb.need[done, :-1], tf.need[done, :-1])
+        done = np.flatnonzero(tb.refined)
+        assert np.array_equal(tb.need[done], tf.need[done])
+
+
 def test_time_law_is_exact_at_the_stations(cj_profile):
     """At each station's time the plan's state is the station data (the scaled data:
     the certificate only stretches time)."""

@@ -86,6 +86,10 @@ END_M_FINE = 8
 #: step, as 14 golden-section steps' 1.2e-3, in 4 evaluations instead of 15)
 END_REFINE_ROUNDS = 4
 END_REFINE_POINTS = 8
+#: a k's refined need is hoped to be at least (1 - END_REFINE_SLACK) x its best on the
+#: grid when it is decided whether refining it may pay (:func:`choose_ends`; on the
+#: recorded spans of three programs it was at most 10.3 % below, 0.06 % at the median)
+END_REFINE_SLACK = 0.25
 #: samples of an end interval when its m is chosen (the chosen one is checked again
 #: on REFINE_POINTS)
 END_POINTS = 41
@@ -615,12 +619,14 @@ def _speed_need(path: Path, limits: Limits, u, s, feed, left: np.ndarray | None 
         if limits.vmax is None:
             return np.zeros(u.shape)
         return np.asarray(feed, dtype=float) / limits.vmax
-    cap = np.empty(u.shape)
-    flags = np.zeros(u.shape, dtype=bool) if left is None else np.asarray(left, dtype=bool)
-    for side, m in (("right", ~flags), ("left", flags)):
-        if m.any():
-            cap[m] = path_sd2_cap(path, limits, u[m], None if derivs is None
-                                  else derivs[:, m], side=side)
+    if derivs is not None:  # (each sample's own side is in derivs: one call for all)
+        cap = path_sd2_cap(path, limits, u, derivs)
+    else:
+        cap = np.empty(u.shape)
+        flags = np.zeros(u.shape, dtype=bool) if left is None else np.asarray(left, bool)
+        for side, m in (("right", ~flags), ("left", flags)):
+            if m.any():
+                cap[m] = path_sd2_cap(path, limits, u[m], side=side)
     with np.errstate(divide="ignore", invalid="ignore"):
         return np.where(np.isfinite(cap), np.abs(np.atleast_1d(s)) / np.sqrt(cap), 0.0)
 
@@ -660,52 +666,120 @@ def _end_needs(path: Path, limits: Limits, data: StationData, into_rest: bool, k
     return np.where(mono, np.nanmax(np.nan_to_num(need, nan=np.inf), axis=1), np.inf), T
 
 
-def _end_table(path: Path, limits: Limits, data: StationData, into_rest: bool,
-               k_max: int | None = None):
-    """For every candidate k (``_end_candidates``, at most ``k_max``) and m on END_M_GRID,
-    plus per k the m of least need (golden section about the grid's best; the need is
-    sharply V-shaped in m): the end quintic's peak need and duration, each shape
-    (K, M + 1) (need inf where P' > 0 fails), the m of each entry, and the ks."""
-    ks = _end_candidates(data.u.size - 1)
-    if k_max is not None:
-        ks = ks[ks <= max(1, k_max)]
-    p = np.linspace(0.0, 1.0, END_POINTS)
-    K, M = ks.size, END_M_GRID.size
-    kk, mm = np.meshgrid(ks, END_M_GRID, indexing="ij")
-    n_grid, d_grid = _end_needs(path, limits, data, into_rest, kk.ravel(), mm.ravel(), p)
-    n_grid, d_grid = n_grid.reshape(K, M), d_grid.reshape(K, M)
-    # bracket refinement on every k at once, about its best grid point
-    rows = np.arange(K)
-    j = np.argmin(n_grid, axis=1)
-    best_m, best_n = END_M_GRID[j], n_grid[rows, j]
-    lo = END_M_GRID[np.maximum(j - 1, 0)]
-    hi = END_M_GRID[np.minimum(j + 1, M - 1)]
-    frac = np.linspace(0.0, 1.0, END_REFINE_POINTS + 2)[1:-1]
-    for _ in range(END_REFINE_ROUNDS):
-        ms = lo[:, None] + (hi - lo)[:, None] * frac[None, :]  # (K, P)
-        need = _end_needs(path, limits, data, into_rest, np.repeat(ks, frac.size),
-                          ms.ravel(), p)[0].reshape(ms.shape)
-        # the new points, the best so far and the bracket's ends (never chosen), in
-        # order of m: the best of them, and its neighbours as the next bracket
-        xs = np.concatenate([lo[:, None], ms, best_m[:, None], hi[:, None]], axis=1)
-        fs = np.concatenate([np.full((K, 1), np.inf), need, best_n[:, None],
-                             np.full((K, 1), np.inf)], axis=1)
-        order = np.argsort(xs, axis=1, kind="stable")
-        xs, fs = np.take_along_axis(xs, order, 1), np.take_along_axis(fs, order, 1)
-        i = np.argmin(fs, axis=1)
-        best_m, best_n = xs[rows, i], fs[rows, i]
-        lo = xs[rows, np.maximum(i - 1, 0)]
-        hi = xs[rows, np.minimum(i + 1, xs.shape[1] - 1)]
-    mb = best_m
-    nb, db = _end_needs(path, limits, data, into_rest, ks, mb, p)
-    ms = np.concatenate([np.broadcast_to(END_M_GRID, (K, M)), mb[:, None]], axis=1)
-    return (ks, np.concatenate([n_grid, nb[:, None]], axis=1),
-            np.concatenate([d_grid, db[:, None]], axis=1), ms)
+class EndTable:
+    """The end quintics of one side of a span, priced on demand: for every candidate k
+    (:func:`_end_candidates`) and m on END_M_GRID, plus per k the m of least need
+    (bracket refinement about the grid's best; the need is sharply V-shaped in m), the
+    quintic's peak need on END_POINTS samples and its duration, each computed once for
+    every choice of the ends (:func:`choose_ends`, its retries with fewer intervals).
+
+    Attributes
+    ----------
+    ks : ndarray, shape (K,)
+        The candidates.
+    need, duration : ndarray, shape (K, M + 1) [-], [s]
+        Column j < M: m = END_M_GRID[j]; column M: the refined m. need is inf where
+        P' > 0 fails and where not computed yet (``gridded``, ``refined``); the
+        durations are m du / s at the far station, known without the path (inf for a
+        refined entry not computed yet).
+    m : ndarray, shape (K, M + 1)
+    gridded, refined : ndarray of bool, shape (K,)
+        Which rows' grid and refined entries have been computed.
+    """
+
+    def __init__(self, path: Path, limits: Limits, data: StationData, into_rest: bool):
+        self.path, self.limits, self.data, self.into_rest = path, limits, data, into_rest
+        self.ks = _end_candidates(data.u.size - 1)
+        K, M = self.ks.size, END_M_GRID.size
+        far = data.u.size - 1 - self.ks if into_rest else self.ks
+        du = data.u[-1] - data.u[far] if into_rest else data.u[self.ks] - data.u[0]
+        #: duration per unit m [s]: T = m du / s_1
+        self.per_m = du / np.sqrt(data.a[far])
+        self.m = np.concatenate([np.broadcast_to(END_M_GRID, (K, M)), np.full((K, 1), np.nan)],
+                                axis=1)
+        self.need = np.full((K, M + 1), np.inf)
+        self.duration = self.m * self.per_m[:, None]
+        self.duration[:, M] = np.inf  # (until refined: an entry that is not there)
+        self.gridded = np.zeros(K, dtype=bool)
+        self.refined = np.zeros(K, dtype=bool)
+
+    def _needs(self, rows: np.ndarray, ms: np.ndarray) -> np.ndarray:
+        """The need of the quintics over ks[rows] with durations ms, shape (R, P)."""
+        return _end_needs(self.path, self.limits, self.data, self.into_rest,
+                          np.repeat(self.ks[rows], ms.shape[1]), ms.ravel(),
+                          np.linspace(0.0, 1.0, END_POINTS))[0].reshape(ms.shape)
+
+    def grid(self, rows: np.ndarray) -> None:
+        """Compute the grid entries of ``rows`` (those not computed yet)."""
+        rows = rows[~self.gridded[rows]]
+        if rows.size:
+            M = END_M_GRID.size
+            self.need[rows, :M] = self._needs(rows, np.broadcast_to(END_M_GRID,
+                                                                    (rows.size, M)))
+            self.gridded[rows] = True
+
+    def refine(self, rows: np.ndarray) -> None:
+        """Compute the refined entries of ``rows`` (gridded ones not refined yet):
+        END_REFINE_ROUNDS rounds of END_REFINE_POINTS values inside the bracket about
+        the best so far, every row in one evaluation, the best's neighbours the next
+        bracket."""
+        rows = rows[self.gridded[rows] & ~self.refined[rows]]
+        if not rows.size:
+            return
+        M, R = END_M_GRID.size, np.arange(rows.size)
+        j = np.argmin(self.need[rows, :M], axis=1)
+        best_m, best_n = END_M_GRID[j], self.need[rows, j]
+        lo = END_M_GRID[np.maximum(j - 1, 0)]
+        hi = END_M_GRID[np.minimum(j + 1, M - 1)]
+        frac = np.linspace(0.0, 1.0, END_REFINE_POINTS + 2)[1:-1]
+        for _ in range(END_REFINE_ROUNDS):
+            ms = lo[:, None] + (hi - lo)[:, None] * frac[None, :]  # (rows, P)
+            need = self._needs(rows, ms)
+            # the new points, the best so far and the bracket's ends (never chosen), in
+            # order of m: the best of them, and its neighbours as the next bracket
+            xs = np.concatenate([lo[:, None], ms, best_m[:, None], hi[:, None]], axis=1)
+            fs = np.concatenate([np.full((rows.size, 1), np.inf), need, best_n[:, None],
+                                 np.full((rows.size, 1), np.inf)], axis=1)
+            order = np.argsort(xs, axis=1, kind="stable")
+            xs, fs = np.take_along_axis(xs, order, 1), np.take_along_axis(fs, order, 1)
+            i = np.argmin(fs, axis=1)
+            best_m, best_n = xs[R, i], fs[R, i]
+            lo = xs[R, np.maximum(i - 1, 0)]
+            hi = xs[R, np.minimum(i + 1, xs.shape[1] - 1)]
+        self.m[rows, M] = best_m
+        self.duration[rows, M] = best_m * self.per_m[rows]
+        self.need[rows, M] = self._needs(rows, best_m[:, None])[:, 0]
+        self.refined[rows] = True
+
+    def hoped(self) -> tuple[np.ndarray, np.ndarray]:
+        """Per row, the most its refined entry may be hoped to give before it is
+        computed: need (1 - END_REFINE_SLACK) x the row's best on the grid, duration
+        that of the grid value below the best (the bracket's end); computed entries as
+        they are. Shapes (K,)."""
+        M = END_M_GRID.size
+        j = np.argmin(self.need[:, :M], axis=1)
+        rows = np.arange(self.ks.size)
+        need = np.where(self.refined, self.need[:, M],
+                        (1.0 - END_REFINE_SLACK) * self.need[rows, j])
+        dur = np.where(self.refined, self.duration[:, M],
+                       self.duration[rows, np.maximum(j - 1, 0)])
+        return need, dur
+
+
+def _cost(e0: np.ndarray, d0: np.ndarray, e1: np.ndarray, d1: np.ndarray, Q: np.ndarray,
+          S: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The scaled time of every combination of the ends' entries, and its need: the
+    peak need max(e0, e1, Q) times the time d0 + d1 + S; e0, d0 shape (K0, M0), e1, d1
+    (K1, M1), Q and S (K0, K1) (the intervals left between); both (K0, M0, K1, M1)."""
+    need = np.maximum(np.maximum(e0[:, :, None, None], e1[None, None, :, :]),
+                      Q[:, None, :, None])
+    return need * (d0[:, :, None, None] + d1[None, None, :, :] + S[:, None, :, None]), need
 
 
 def choose_ends(path: Path, limits: Limits, data: StationData,
                 per_interval: np.ndarray | None = None,
-                k_max: tuple[int | None, int | None] = (None, None)) -> tuple[End, End]:
+                k_max: tuple[int | None, int | None] = (None, None),
+                tables: tuple[EndTable, EndTable] | None = None) -> tuple[End, End]:
     """Both end quintics: how many intervals each covers (k) and its duration (m), for
     the least time of the whole chain once scaled to its limits.
 
@@ -713,26 +787,75 @@ def choose_ends(path: Path, limits: Limits, data: StationData,
     max(need of the start quintic, of the end quintic, of the intervals left between
     them) x (their times summed). The intervals' needs (``per_interval``, shape (n,),
     entries 1 .. n-2 used; measured here when not given) and durations do not depend on
-    the choice; every combination of the candidates is priced and the cheapest taken,
+    the choice; every combination of the candidates (:class:`EndTable`, ``tables`` of
+    the start and the end when the caller keeps them) is priced and the cheapest taken,
     its m then refined (:func:`_refine_m`). This is the local repair of the ends: the
     model's first and last intervals, from and into rest, are its weakest place, and the
     quintic may take over as many intervals near rest as pays (at most ``k_max`` of each
     side, None: no limit besides the candidates').
+
+    Entries that cannot win are not computed: the grid of a k whose every combination
+    costs more than the cheapest priced so far, even at the least need (that of the
+    intervals left) and the least duration of both quintics (m = END_M_GRID[0]), after
+    the smaller half of the candidates is priced; the refined entry of a k whose hoped
+    one (:meth:`EndTable.hoped`) cannot win either.
     """
     n = data.u.size - 1
     if per_interval is None:
         _, per_interval = peak_need(path, limits, data, (End(1, 3.0), End(1, 3.0)))
-    q = np.asarray(per_interval, dtype=float)[1:-1]  # intervals 1 .. n-2
-    t = data.intervals[5]
-    k0s, e0, d0, m0 = _end_table(path, limits, data, False, k_max[0])
-    k1s, e1, d1, m1 = _end_table(path, limits, data, True, k_max[1])
-    if not (np.isfinite(e0).any() and np.isfinite(e1).any()):
-        side = "start" if not np.isfinite(e0).any() else "end"
+    if tables is None:
+        tables = (EndTable(path, limits, data, False), EndTable(path, limits, data, True))
+    start, end = tables
+    rows = [np.flatnonzero(tb.ks <= max(1, km)) if km is not None else np.arange(tb.ks.size)
+            for tb, km in zip(tables, k_max, strict=True)]
+    k0s, k1s = start.ks[rows[0]], end.ks[rows[1]]
+    Q, S = _between(np.asarray(per_interval, dtype=float)[1:-1], data.intervals[5], n,
+                    k0s, k1s)
+
+    def priced(need0, dur0, need1, dur1) -> tuple[np.ndarray, list[np.ndarray]]:
+        """The cost of every combination of the gridded rows' entries (columns as
+        given), and those rows."""
+        on = [r[tb.gridded[r]] for tb, r in zip(tables, rows, strict=True)]
+        at = np.ix_(*(np.searchsorted(r, o) for r, o in zip(rows, on, strict=True)))
+        return _cost(need0[on[0]], dur0[on[0]], need1[on[1]], dur1[on[1]], Q[at],
+                     S[at])[0], on
+
+    for tb, r in zip(tables, rows, strict=True):
+        tb.grid(r[:(r.size + 1) // 2])
+    best = float(priced(start.need, start.duration, end.need, end.duration)[0].min())
+    lb = Q * (END_M_GRID[0] * (start.per_m[rows[0]][:, None] + end.per_m[rows[1]][None, :])
+              + S)
+    start.grid(rows[0][lb.min(axis=1) <= best])
+    end.grid(rows[1][lb.min(axis=0) <= best])
+    if not (np.isfinite(start.need[rows[0]]).any() and np.isfinite(end.need[rows[1]]).any()):
+        side = "start" if not np.isfinite(start.need[rows[0]]).any() else "end"
         raise InfeasibleError(f"no monotone quintic from rest to the station states at the "
                               f"span's {side}", step="time law",
                               u=float(data.u[0] if side == "start" else data.u[-1]))
-    # intervals left between quintics over k0 and k1 intervals: k0 .. n-1-k1, that is
-    # entries k0-1 .. n-2-k1 of q and t
+    best = float(priced(start.need, start.duration, end.need, end.duration)[0].min())
+    M = END_M_GRID.size
+    (h0, g0), (h1, g1) = start.hoped(), end.hoped()
+    hope, on = priced(np.concatenate([start.need[:, :M], h0[:, None]], axis=1),
+                      np.concatenate([start.duration[:, :M], g0[:, None]], axis=1),
+                      np.concatenate([end.need[:, :M], h1[:, None]], axis=1),
+                      np.concatenate([end.duration[:, :M], g1[:, None]], axis=1))
+    start.refine(on[0][hope[:, M].min(axis=(1, 2)) <= best])
+    end.refine(on[1][hope[:, :, :, M].min(axis=(0, 1)) <= best])
+    cost, need = _cost(start.need[rows[0]], start.duration[rows[0]], end.need[rows[1]],
+                       end.duration[rows[1]], Q, S)
+    a, i, b, j = (int(x) for x in np.unravel_index(int(np.argmin(cost)), cost.shape))
+    lam = float(need[a, i, b, j])
+    m0, m1 = start.m[rows[0]], end.m[rows[1]]
+    return (_refine_m(path, limits, data, False, int(k0s[a]), float(m0[a, i]), lam),
+            _refine_m(path, limits, data, True, int(k1s[b]), float(m1[b, j]), lam))
+
+
+def _between(q: np.ndarray, t: np.ndarray, n: int, k0s: np.ndarray, k1s: np.ndarray
+             ) -> tuple[np.ndarray, np.ndarray]:
+    """The peak need Q and the time S of the intervals left between end quintics over
+    k0 and k1 intervals (k0 .. n-1-k1, that is entries k0-1 .. n-2-k1 of the needs q
+    and durations t of the intervals 1 .. n-2), each shape (K0, K1); Q = inf where the
+    quintics overlap, 0 where no interval is left."""
     csum = np.concatenate([[0.0], np.cumsum(t)])
     Q = np.zeros((k0s.size, k1s.size))
     S = np.zeros((k0s.size, k1s.size))
@@ -744,14 +867,7 @@ def choose_ends(path: Path, limits: Limits, data: StationData,
             Q[a, left] = run[last[left] - (k0 - 1)]
             S[a, left] = csum[last[left] + 1] - csum[k0 - 1]
         Q[a, k0 + k1s > n] = np.inf
-    need = np.maximum(np.maximum(e0[:, :, None, None], e1[None, None, :, :]),
-                      Q[:, None, :, None])
-    cost = need * (d0[:, :, None, None] + d1[None, None, :, :] + S[:, None, :, None])
-    a, i, b, j = (int(x) for x in np.unravel_index(int(np.argmin(cost)), cost.shape))
-    lam = float(need[a, i, b, j])
-    start = _refine_m(path, limits, data, False, int(k0s[a]), float(m0[a, i]), lam)
-    end = _refine_m(path, limits, data, True, int(k1s[b]), float(m1[b, j]), lam)
-    return start, end
+    return Q, S
 
 
 def _refine_m(path: Path, limits: Limits, data: StationData, into_rest: bool, k: int,
@@ -983,8 +1099,9 @@ def certify(path: Path, limits: Limits, profile: Any, control: str = "LP"
     # every interval's need once (the end quintics over one interval each meanwhile)
     per, fine_pieces = _piece_needs(path, limits, data, (End(1, 3.0), End(1, 3.0)))
     k_max: list[int | None] = [None, None]
+    tables = (EndTable(path, limits, data, False), EndTable(path, limits, data, True))
     for _ in range(END_RETRIES + 1):
-        ends = choose_ends(path, limits, data, per, (k_max[0], k_max[1]))
+        ends = choose_ends(path, limits, data, per, (k_max[0], k_max[1]), tables)
         inner = _inner_need(path, limits, data, ends, per, fine_pieces)
         fine, coarse = ([float(_end_needs(path, limits, data, bool(side), e.k, e.m,
                                           np.linspace(0.0, 1.0, q(e)))[0][0])
