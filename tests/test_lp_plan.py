@@ -530,3 +530,29 @@ def test_a_circular_interval_is_timed_to_its_first_crossing():
     y, sd, _, _ = tl._linear_state(s0[0], w0[0], gamma[0], T[0])
     assert y == pytest.approx(du, rel=1e-12)
     assert sd == pytest.approx(np.sqrt(a1), rel=1e-9)  # (not -sqrt(a1): the way back)
+
+
+def test_a_station_is_taken_from_its_own_side_though_rebuilt_an_ulp_off(cj_profile):
+    # A StationArc rebuilds its stations from fractions of its u range (knots_u), an
+    # ulp or two off the profile's u at some of them; every path breakpoint inside a
+    # span is such a station. The one-sided state there (the certificate's breakpoint
+    # check) must be the interval ending at the station from the left and the one
+    # starting there from the right. Taken as a u inside the next interval, the left
+    # state was the right one: u-dddot from the other side of a joint (on a Cereal G64
+    # chain a false need of 1.137 at a Bezier-to-line joint slowed the span 13.7 %).
+    segs, _ = tl.certify(EX1, EX1_LIMITS, cj_profile)
+    u = cj_profile.u
+    checked = {"off": 0, "on": 0}
+    for g in segs[1:-1]:
+        ku = g.knots_u
+        for k in range(1, g.gamma.size):
+            st = u[np.argmin(np.abs(u - ku[k]))]  # the profile's own station
+            left = tl._one_sided_state(g, np.array([st]), "left")
+            right = tl._one_sided_state(g, np.array([st]), "right")
+            end = g.interval_state(k - 1, g.times[k] - g.times[k - 1])
+            start = g.interval_state(k, 0.0)
+            assert end[3] != start[3]  # (u-dddot jumps at a station: the sides differ)
+            np.testing.assert_allclose(left[3], end[3], rtol=1e-9)
+            np.testing.assert_allclose(right[3], start[3], rtol=1e-9)
+            checked["off" if st != ku[k] else "on"] += 1
+    assert checked["off"] > 0, checked  # (the case of the bug is among them)

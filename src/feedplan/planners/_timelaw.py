@@ -90,6 +90,9 @@ END_REFINE_POINTS = 8
 #: grid when it is decided whether refining it may pay (:func:`choose_ends`; on the
 #: recorded spans of three programs it was at most 10.3 % below, 0.06 % at the median)
 END_REFINE_SLACK = 0.25
+#: ulps within which a u is at a station of a StationArc (its stations are rebuilt from
+#: fractions of its u range: :meth:`StationArc.knots_u`)
+STATION_ULPS = 8
 #: samples of an end interval when its m is chosen (the chosen one is checked again
 #: on REFINE_POINTS)
 END_POINTS = 41
@@ -968,8 +971,18 @@ def _one_sided_state(seg: Segment, u: np.ndarray, side: str):
     if not isinstance(seg, StationArc):
         return seg._state(tau)
     m = seg.gamma.size
-    i = np.clip(np.searchsorted(seg.knots_u, u, side="left" if side == "left" else "right")
-                - 1, 0, m - 1)
+    ku = seg.knots_u
+    # the stations are rebuilt from fractions of the segment's u range (knots_u): a
+    # station of the profile (every path breakpoint is one) may lie an ulp or two off
+    # its own u, on either side. Taken as inside the interval beyond, a breakpoint's
+    # left state was the next interval's: the u-dddot of the other side, which a jerk
+    # that jumps at the joint turned into a false need (a Cereal chain: 1.137 at a
+    # Bezier-to-line joint, the whole span slowed 13.7 %)
+    j = np.clip(np.searchsorted(ku, u), 1, m)  # ku[j - 1] < u <= ku[j], about
+    at = np.where(np.abs(ku[j] - u) <= np.abs(u - ku[j - 1]), j, j - 1)  # nearest station
+    on = np.abs(ku[at] - u) <= STATION_ULPS * np.spacing(np.maximum(np.abs(u), np.abs(ku[at])))
+    i = np.where(on, at - 1 if side == "left" else at, j - 1)
+    i = np.clip(i, 0, m - 1)
     return seg.interval_state(i, tau - seg.times[i])
 
 
