@@ -556,3 +556,28 @@ def test_a_station_is_taken_from_its_own_side_though_rebuilt_an_ulp_off(cj_profi
             np.testing.assert_allclose(right[3], start[3], rtol=1e-9)
             checked["off" if st != ku[k] else "on"] += 1
     assert checked["off"] > 0, checked  # (the case of the bug is among them)
+
+
+def test_the_certificate_sees_u_dot_peak_inside_an_interval():
+    # On an interval with gamma < 0 and u-ddot > 0 at its start, u-dot peaks inside,
+    # where u-ddot falls through 0: s0 cos k tau + b0 sin k tau / k has the amplitude
+    # sqrt(s0^2 + b0^2 / k^2) (closed form, the reference). A feed plateau under a cap
+    # bulges there, between the uniform samples (a Cereal chain's plan went 4.5e-6 over
+    # its F cap, and verify refused it). The interval's values are those of the first
+    # crossing test above; the path is a line of length 10 with V alone.
+    du, a0, b0, b1 = 0.00445238, 0.0032917, 1.64264056, -2.22165627
+    a1 = a0 + (b0 + b1) * du
+    u = np.array([0.0, 0.01, 0.01 + du, 0.02 + du])
+    data = tl.StationData.from_profile(Profile(u, np.array([0.0, a0, a1, 0.0]),
+                                               np.array([0.0, b0, b1, 0.0])))
+    k = np.sqrt((b1 - b0) / -du)
+    peak = np.sqrt(a0 + b0**2 / k**2)
+    line = fp.Line([0.0, 0.0], [10.0, 0.0])
+    lim = fp.Limits(vmax=10.0 * peak)  # (the peak's feed is the bound: need 1 there)
+    ends = (tl.End(1, 3.0), tl.End(1, 3.0))
+    for points in (tl.CHECK_POINTS, tl.REFINE_POINTS):  # (the coarse and the fine check)
+        uu, s, w, z, piece, left = tl._sample(line, data, ends, points, only=np.array([1]))
+        assert np.all(piece == 1)
+        need = tl._ratios(line, lim, uu, s, w, z, left)
+        assert need.max() == pytest.approx(1.0, rel=1e-12)
+    assert np.sqrt(a0) * 10.0 < 0.99 * lim.vmax  # (the stations are well below it)

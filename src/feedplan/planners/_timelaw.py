@@ -961,6 +961,21 @@ def _sample(path: Path, data: StationData, ends: tuple[End, End], points: int,
         uu = np.minimum(u0[sel, None] + y, u0[sel, None] + du[sel, None])
         parts.append((uu.ravel(), sd.ravel(), w.ravel(), z.ravel(),
                       np.repeat(sel + 1, p.size), np.tile(p == 1.0, sel.size)))
+        # u-dot's peak inside an interval, where u-ddot falls through 0 (gamma < 0:
+        # s = s0 cos k tau + b0 sin k tau / k, largest at tan k tau = b0 / (k s0)): a
+        # feed plateau under a speed cap bulges there, between the samples (a Cereal
+        # chain: 4.5e-6 over its F cap at 0.78 of an interval whose stations were at
+        # 0.72 and 0.98 of it, and no sample within REFINE_BAND of the peak)
+        top = sel[(gamma[sel] < 0) & (b0[sel] > 0)]
+        if top.size:
+            k = np.sqrt(-gamma[top])
+            t_top = np.arctan2(b0[top], k * s0[top]) / k
+            inside = t_top < T[top]
+            top, t_top = top[inside], t_top[inside]
+        if top.size:
+            y, sd, w, z = _linear_state(s0[top], b0[top], gamma[top], t_top)
+            parts.append((np.minimum(u0[top] + y, u0[top] + du[top]), sd, w, z, top + 1,
+                          np.zeros(top.size, dtype=bool)))
     return tuple(np.concatenate([pt[k] for pt in parts]) for k in range(6))
 
 
