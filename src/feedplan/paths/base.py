@@ -285,30 +285,31 @@ class Path(ABC):
             cell[sl] = half * (sp @ _GL_W)
         return e, np.concatenate([[0.0], np.cumsum(cell)])
 
-    def arc_length_at(self, u: Any) -> np.ndarray:
-        """Vectorized cumulative arc length L(u) from u = 0 [mm]."""
+    def _partial_cell(self, u: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """For :meth:`arc_length_at`: the table's arc length at the start of u's cell,
+        the half width of [cell start, u] and the Gauss-Legendre nodes on it (shape
+        u.shape + (12,))."""
         e, cum = self._arc_table
         uu = np.clip(np.asarray(u, dtype=float), 0.0, 1.0)
         i = np.clip(np.searchsorted(e, uu, side="right") - 1, 0, len(e) - 2)
         lo = e[i]
         half = 0.5 * (uu - lo)
-        nodes = (0.5 * (uu + lo))[..., None] + half[..., None] * _GL_X
+        return cum[i], half, (0.5 * (uu + lo))[..., None] + half[..., None] * _GL_X
+
+    def arc_length_at(self, u: Any) -> np.ndarray:
+        """Vectorized cumulative arc length L(u) from u = 0 [mm]."""
+        base, half, nodes = self._partial_cell(u)
         sp = self.speed(nodes.ravel()).reshape(nodes.shape)
-        return cum[i] + half * (sp @ _GL_W)
+        return base + half * (sp @ _GL_W)
 
     def _arc_length_and_speed(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`arc_length_at` and :meth:`speed` at ``u`` (in [0, 1]) from one
         evaluation of the path's first derivative (the quadrature nodes and u together:
         each value rounds as the two calls give it)."""
-        e, cum = self._arc_table
-        uu = np.clip(np.asarray(u, dtype=float), 0.0, 1.0)
-        i = np.clip(np.searchsorted(e, uu, side="right") - 1, 0, len(e) - 2)
-        lo = e[i]
-        half = 0.5 * (uu - lo)
-        nodes = (0.5 * (uu + lo))[..., None] + half[..., None] * _GL_X
+        base, half, nodes = self._partial_cell(u)
         sp = self.speed(np.concatenate([nodes.ravel(), np.ravel(u)]))
         k = nodes.size
-        return (cum[i] + half * (sp[:k].reshape(nodes.shape) @ _GL_W),
+        return (base + half * (sp[:k].reshape(nodes.shape) @ _GL_W),
                 sp[k:].reshape(np.shape(u)))
 
     def u_at_arc_length(self, s: Any) -> np.ndarray:
