@@ -20,7 +20,7 @@ from scipy.optimize import brentq
 import feedplan as fp
 from feedplan.errors import BudgetExceededError, InfeasibleError, InvalidInputError
 from feedplan.plan import Plan
-from feedplan.planners import _guard
+from feedplan.planners import _guard, _lp_core
 from feedplan.planners import _timelaw as tl
 from feedplan.planners import auto as auto_module
 from feedplan.planners import lp as lp_module
@@ -507,3 +507,56 @@ def test_a_circular_interval_is_timed_to_its_first_crossing():
     y, sd, _, _ = tl._linear_state(s0[0], w0[0], gamma[0], T[0])
     assert y == pytest.approx(du, rel=1e-12)
     assert sd == pytest.approx(np.sqrt(a1), rel=1e-9)  # (not -sqrt(a1): the way back)
+
+
+#: pcb2gcode's multivibrator_back.ngc (G20, G64 P0.0004), lines 198-221: a chain of
+#: short blends between two reversals. At 716f243 its span [0.890, 1] failed every try
+#: of the optimizer (the LP's profile had u-dot > 0 at every station and u-dot^2 < 0
+#: between two, the time law's stall) and the driver split it at a joint
+PCB2GCODE_BLENDS = """G20 G90 G64 P0.0004
+G0 X-4.08449 Y-2.69280
+G1 F360
+G01 X-4.08544 Y-2.69338
+G01 X-4.27368 Y-2.59925
+G01 X-4.27367 Y-2.59859
+G01 X-4.27368 Y-2.59925
+G01 X-4.27458 Y-2.59976
+G01 X-4.28147 Y-2.60272
+G01 X-4.28718 Y-2.60439
+G01 X-4.29343 Y-2.60549
+G01 X-4.30121 Y-2.60585
+G01 X-4.30670 Y-2.60548
+G01 X-4.31285 Y-2.60439
+G01 X-4.31853 Y-2.60272
+G01 X-4.32402 Y-2.60043
+G01 X-4.32583 Y-2.59953
+G01 X-4.33129 Y-2.59630
+G01 X-4.33599 Y-2.59275
+G01 X-4.34030 Y-2.58871
+G01 X-4.34512 Y-2.58296
+G01 X-4.34558 Y-2.58229
+G01 X-4.34529 Y-2.58168
+G01 X-4.34558 Y-2.58229
+G01 X-4.65441 Y-2.58229
+G01 X-4.65471 Y-2.58166
+"""
+
+
+def test_short_blends_that_stalled_between_stations_plan_as_one_span(monkeypatch):
+    # the LP's rows a_i + b_i du_i >= 0 (u-dot^2 >= 0 between the stations), entered
+    # where a solution dips (the optimizer's fourth try), keep the profile from stalling
+    # between two stations: the chain is one span of the optimizer (no split), and the
+    # plan keeps every limit
+    prog = fp.read_gcode(PCB2GCODE_BLENDS)
+    lim = fp.Limits(vmax=100.0, amax=1000.0, jmax=2e4)
+    plan = fp.plan_program(prog, lim, workers=1, progress=False)
+    spans = plan.diagnostics["spans"]
+    assert len(prog.stops) == 1 and len(spans) == 2
+    assert all(d.get("split_from") is None for d in spans)
+    assert spans[1]["construction"] == "lp" and spans[1]["dip_rows"] is True
+    assert fp.verify(plan).ok
+    # without them (no dip ever enters an LP) the chain fails as at 716f243 and is split
+    monkeypatch.setattr(_lp_core._Model, "dips",
+                        lambda self, a, b: np.zeros(self.dip_iv.size, dtype=bool))
+    split = fp.plan_program(prog, lim, workers=1, progress=False).diagnostics["spans"]
+    assert len(split) == 3 and split[1].get("split_from") is not None

@@ -23,6 +23,10 @@ Rows, all at stations (each interval uses its own side's path derivatives at a k
   (a row: without it b may zigzag on a plateau at the cap, the station rows holding
   whatever b does, and a bulges above the cap between stations);
 * acceleration per axis: |x_k'' a_i + x_k' b_i| <= A_k;
+* with ``dips`` (the planner's fourth try), u-dot^2 >= 0 between the stations of an
+  interior interval, a_i + b_i du_i >= 0 (the middle Bernstein coefficient of the
+  quadratic a; lazy: in an LP only where one of its solutions dips to a <= 0 between
+  two stations);
 * jerk per axis, on every interval at both of its ends e, with that interval's slope
   b' = db/du: |x_k''' a_e + 3 x_k'' b_e + x_k' b'| <= J_k / sqrt(a_e); at a rest end
   (a = b = 0) the jerk of the rest law is x_k' j with j = a_1^(3/2) / (4.5 du_0^2), a
@@ -486,10 +490,12 @@ class _Model:
     """Station rows of one grid: path derivatives evaluated once, the constant part of
     the LP assembled once (CSC pattern fixed), the jerk rows' values per reference."""
 
-    def __init__(self, path: Any, limits: Any, u: np.ndarray, slow: np.ndarray | None = None):
+    def __init__(self, path: Any, limits: Any, u: np.ndarray, slow: np.ndarray | None = None,
+                 dips: bool = False):
         # ``slow`` (shape (n+1,), >= 1): per station, the bounds of its rows as those of
         # a motion slower by that factor (speed caps / slow^2 on a, acceleration
-        # / slow^2, jerk / slow^3): the local tightening of :func:`reoptimize_span`
+        # / slow^2, jerk / slow^3): the local tightening of :func:`reoptimize_span`;
+        # ``dips``: the rows that keep u-dot^2 >= 0 between the stations (below)
         q = np.ones(u.size) if slow is None else np.asarray(slow, dtype=float)
         self.u = u
         n = u.size - 1
@@ -581,6 +587,33 @@ class _Model:
             lo.append(np.full(iv.size, -_INF))
             hi.append(mid[iv - 1] / ref)
             r0 += iv.size
+        # u-dot^2 >= 0 between the stations of each interior interval: a is quadratic
+        # there, with Bernstein coefficients a_i, a_i + b_i du_i (= a_{i+1} - b_{i+1}
+        # du_i) and a_{i+1}, so the middle one >= 0 keeps it so (a sufficient condition,
+        # linear and homogeneous: a = b = 0 stays feasible). Binding only where b turns
+        # from < 0 to > 0 near u-dot = 0: on pcb2gcode's short G64 blends the LP's
+        # vertex had u-dot > 0 at every station and dipped to u-dot^2 < 0 between two
+        # (the time law's stall, 34 of its 53 failed planning tasks). The planner's
+        # fourth try of a span (``dips``), so that every span its first three tries plan
+        # is planned as before. Lazy rows
+        # (``lazy``): a row enters an LP only once one of its solutions has u-dot^2 <= 0
+        # on that interval (:meth:`dips`; a negative middle coefficient alone is no
+        # stall), so an LP sequence without such a dip is the one without these rows
+        lazy_from = r0
+        iv = np.arange(1, n - 1) if dips else np.arange(0)
+        self.dip_iv = iv
+        if iv.size:
+            finite = speed[np.isfinite(speed) & (speed > 0)]
+            scale = 1.0 / float(np.max(finite)) if finite.size else 1.0  # (a's scale)
+            rr = r0 + np.arange(iv.size)
+            rows += [rr, rr]
+            where.append(iv)
+            cols += [iv, na + iv]
+            vals += [np.full(iv.size, scale), scale * du[iv]]
+            lo.append(np.zeros(iv.size))
+            hi.append(np.full(iv.size, _INF))
+            r0 += iv.size
+        lazy_to = r0
         self.n_static_rows = r0
         self.n_static_entries = int(sum(v.size for v in vals))
         self.jerk = None
@@ -631,6 +664,9 @@ class _Model:
         self.row_station = np.concatenate(where)
         self.always = np.zeros(r0, dtype=bool)  # rows in every LP
         self.always[:n] = True  # equality rows
+        self.lazy = np.zeros(r0, dtype=bool)  # rows passed only once a solution breaks them
+        self.lazy[lazy_from:lazy_to] = True
+        self.dip_rows = np.arange(lazy_from, lazy_to)
         if self.jerk is not None:
             self.always[r0 - 2 * m:] = np.concatenate([lead, lead])
         cols_a = np.concatenate(cols)
@@ -656,6 +692,17 @@ class _Model:
             jv = np.concatenate([w * p + c, w * qi, w * qj, w * p - c, w * qi, w * qj])
             vals[vals.size - 6 * m:] = jv
         return vals[self.perm]
+
+    def dips(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """Per interval of ``dip_iv``: whether u-dot^2, quadratic in u there (a' = 2 b),
+        reaches 0 or less strictly between its stations: b turns from < 0 to > 0 with
+        its minimum a_i - b_i^2 du_i / (b_{i+1} - b_i) <= 0 (u-dot = 0 at a station is
+        the first LPs' stall, met by their tries)."""
+        i = self.dip_iv
+        a0, b0, b1 = a[i], b[i], b[i + 1]
+        turn = (b0 < 0) & (b1 > 0)
+        low = a0 - b0 * b0 * self.du[i] / np.where(turn, b1 - b0, 1.0)
+        return turn & (low <= 0)
 
     # -- objective and its gradient
     def time(self, a: np.ndarray) -> float:
@@ -749,14 +796,14 @@ class _LP:
                       ) -> np.ndarray:
         mdl = self.model
         if bref is None:
-            return np.arange(mdl.nrow)
+            return np.flatnonzero(~mdl.lazy)
         act = self._activity(vals, np.concatenate([aref, bref]))
         up = np.isfinite(mdl.row_upper)
         lo = np.isfinite(mdl.row_lower)
         with np.errstate(invalid="ignore"):
             near = (up & (act >= mdl.row_upper - (1 - ROW_KEEP) * np.abs(mdl.row_upper))) | (
                 lo & (act <= mdl.row_lower + (1 - ROW_KEEP) * np.abs(mdl.row_lower)))
-        return np.flatnonzero(mdl.always | near)
+        return np.flatnonzero((mdl.always | near) & ~mdl.lazy)
 
     def _activity(self, vals: np.ndarray, x: np.ndarray) -> np.ndarray:
         mdl = self.model
@@ -792,6 +839,8 @@ class _LP:
             inside[self.order] = True
             viol = ~inside & ((act > mdl.row_upper + ROW_CHECK_TOL)
                               | (act < mdl.row_lower - ROW_CHECK_TOL))
+            # (a lazy row: where the solution stalls on its interval, not by its value)
+            viol[mdl.dip_rows] = ~inside[mdl.dip_rows] & mdl.dips(x[:mdl.na], x[mdl.na:])
             if not viol.any():
                 return x[:mdl.na].copy(), x[mdl.na:].copy()
             # violations cluster: add every row of the stations near a violated one
@@ -799,7 +848,8 @@ class _LP:
             hit = mdl.row_station[viol]
             for k in range(2 * ROW_NEIGHBOURS + 1):
                 near[hit + k] = True
-            new = np.flatnonzero(~inside & (viol | near[mdl.row_station + ROW_NEIGHBOURS]))
+            new = np.flatnonzero(~inside & (viol | (near[mdl.row_station + ROW_NEIGHBOURS]
+                                                    & ~mdl.lazy)))
             self._add(new, vals)
 
     def _pass(self, cost: np.ndarray, vals: np.ndarray, col_lower: np.ndarray,
@@ -967,7 +1017,7 @@ def _polish(model: _Model, a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np
 def optimize_span(path: Any, limits: Any, u_a: float = 0.0, u_b: float = 1.0, *,
                   stations: Any = None, tol: float = DEFAULT_TOL,
                   max_iter: int = DEFAULT_MAX_ITER, corners: bool = False,
-                  relative: bool = False) -> StationProfile:
+                  relative: bool = False, dips: bool = False) -> StationProfile:
     """Time-optimal station profile of the span [u_a, u_b], from rest to rest.
 
     Parameters
@@ -996,6 +1046,9 @@ def optimize_span(path: Any, limits: Any, u_a: float = 0.0, u_b: float = 1.0, *,
     relative : bool
         Where the first LPs of a level stall under the gradient, try RELATIVE_TRIES more
         with the relative weights -1 / a_ref (the planner's third try).
+    dips : bool
+        Rows that keep u-dot^2 >= 0 between the stations, where an LP's solution dips
+        below 0 there (the planner's fourth try; ``_Model``).
 
     Returns
     -------
@@ -1032,7 +1085,7 @@ def optimize_span(path: Any, limits: Any, u_a: float = 0.0, u_b: float = 1.0, *,
         rest = _rest_estimate(path, limits, ua, ub)
         uc = _place(path, ua, ub, min(COARSE_STATIONS, count), rest, corners,
                     COARSE_GRADING_RATIO)
-        mc = _Model(path, limits, uc)
+        mc = _Model(path, limits, uc, dips=dips)
         ac, bc, _, lpc = _iterate(mc, _rough(mc), max(tol, COARSE_TOL), max_iter,
                                   relative=relative)
         total += lpc.count
@@ -1040,7 +1093,7 @@ def optimize_span(path: Any, limits: Any, u_a: float = 0.0, u_b: float = 1.0, *,
             rest = _rest_from_profile(uc, ac, bc)
         u = _place(path, ua, ub, count, rest, corners)
         aref, bref = np.interp(u, uc, ac), np.interp(u, uc, bc)
-    model = _Model(path, limits, u)
+    model = _Model(path, limits, u, dips=dips)
     a, b, hist, lp = _iterate(model, aref, tol, max_iter, bref, relative)
     total += lp.count
     a, b = _polish(model, a, b)
@@ -1083,8 +1136,8 @@ def _fit_b(u: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 def reoptimize_span(path: Any, limits: Any, profile: StationProfile, slow: Any, *,
-                    tol: float = DEFAULT_TOL, max_iter: int = DEFAULT_MAX_ITER
-                    ) -> StationProfile:
+                    tol: float = DEFAULT_TOL, max_iter: int = DEFAULT_MAX_ITER,
+                    dips: bool = False) -> StationProfile:
     """The station profile again on ``profile``'s stations, each station's rows tightened
     as for a motion ``slow`` times slower there (speed caps and acceleration / slow^2,
     jerk / slow^3), from ``profile`` slowed by ``slow`` as the first reference.
@@ -1100,7 +1153,7 @@ def reoptimize_span(path: Any, limits: Any, profile: StationProfile, slow: Any, 
         A solved profile (its ``u`` are the stations).
     slow : array_like, shape (n+1,)
         Per station, a factor >= 1.
-    tol, max_iter
+    tol, max_iter, dips
         As for :func:`optimize_span`.
     """
     u = np.asarray(profile.u, dtype=float)
@@ -1108,7 +1161,7 @@ def reoptimize_span(path: Any, limits: Any, profile: StationProfile, slow: Any, 
     if q.shape != u.shape or not np.all(np.isfinite(q)) or np.any(q < 1):
         raise InvalidInputError(f"slow must be finite factors >= 1, one per station (shape "
                                 f"{u.shape}); got shape {q.shape}")
-    model = _Model(path, limits, u, q)
+    model = _Model(path, limits, u, q, dips=dips)
     aref = np.asarray(profile.sd2, dtype=float) / q**2
     bref = np.asarray(profile.sdd, dtype=float) / q**2
     a, b, hist, lp = _iterate(model, aref, float(tol), max_iter, bref)

@@ -33,8 +33,12 @@ OPTIONS = ("stations", "tol", "max_iter")
 TIGHTEN_TOL = 2e-4
 #: most such rounds (each one more LP sequence on the same stations and a certificate)
 TIGHTEN_ROUNDS = 3
-#: the optimizer's tries of a span, in order, each where the one before failed
-TRIES: tuple[dict[str, bool], ...] = ({}, {"corners": True}, {"relative": True})
+#: the optimizer's tries of a span, in order, each where the one before failed; the
+#: fourth with the rows that keep u-dot^2 >= 0 between the stations (``dips``: on
+#: pcb2gcode's short G64 blends the LP's profile dipped below 0 between two stations in
+#: every other try; last, so that every span the first three plan is planned as before)
+TRIES: tuple[dict[str, bool], ...] = ({}, {"corners": True}, {"relative": True},
+                                      {"dips": True})
 
 
 def check_options(options: dict[str, Any], who: str = "LP") -> dict[str, Any]:
@@ -115,8 +119,10 @@ def plan_span(path: Path, limits: Limits, u_a: float, u_b: float,
         ``end_m`` (their durations, as T u-dot / du at the far station),
         ``tightened`` (rounds of local tightening solved) and ``corner_stations``
         (True where the first try failed and the second filled in stations at the
-        corner blends) and ``relative_weights`` (True where both failed and the third
-        planned with the first LPs' relative weights).
+        corner blends), ``relative_weights`` (True where both failed and the third
+        planned with the first LPs' relative weights) and ``dip_rows`` (True where all
+        three failed and the fourth planned with the rows that keep u-dot^2 >= 0 between
+        the stations).
 
     Raises
     ------
@@ -129,7 +135,8 @@ def plan_span(path: Path, limits: Limits, u_a: float, u_b: float,
     # where a try fails: once more with stations filled in at the corner blends (G64
     # chains of short blends between lines, where the density leaves a blend without
     # stations); where that fails too, the first LPs' relative weights on the density's
-    # stations. The last try's failure is the span's.
+    # stations; then the rows against u-dot^2 < 0 between stations. The last try's
+    # failure is the span's.
     for k, how in enumerate(TRIES):
         try:
             profile = optimize_span(path, limits, u_a, u_b, **how, **opts)
@@ -139,6 +146,7 @@ def plan_span(path: Path, limits: Limits, u_a: float, u_b: float,
             if k == len(TRIES) - 1:
                 raise
     corners, relative = how.get("corners", False), how.get("relative", False)
+    dips = how.get("dips", False)
     rounds = 0
     slow = np.ones(profile.u.size)
     while rounds < TIGHTEN_ROUNDS and info["lambda"] > 1 + TIGHTEN_TOL:
@@ -151,7 +159,7 @@ def plan_span(path: Path, limits: Limits, u_a: float, u_b: float,
         for side in (0, 1):  # both stations of a hot interval
             np.maximum.at(q, hot + side, need[hot])
         slow = slow * q
-        tight = reoptimize_span(path, limits, profile, slow,
+        tight = reoptimize_span(path, limits, profile, slow, dips=dips,
                                 **{k: v for k, v in opts.items() if k != "stations"})
         segs_t, info_t = certify(path, limits, tight)
         rounds += 1
@@ -163,5 +171,5 @@ def plan_span(path: Path, limits: Limits, u_a: float, u_b: float,
             "time_unscaled": float(info["time_unscaled"]), "lambda": float(info["lambda"]),
             "end_intervals": tuple(e.k for e in info["ends"]),
             "end_m": tuple(e.m for e in info["ends"]), "tightened": rounds,
-            "corner_stations": corners, "relative_weights": relative}
+            "corner_stations": corners, "relative_weights": relative, "dip_rows": dips}
     return segs, diag
