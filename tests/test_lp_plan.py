@@ -448,10 +448,12 @@ def test_optimizer_plans_a_chain_of_short_blends(which):
     station or none: the first of these chains stalls between stations, the fourth finds
     no profile with u-dot > 0 at every station. The optimizer then tries once more with
     at least PIECE_INTERVALS intervals on every corner blend and the pieces beside it,
-    and its plan keeps every limit (verify, independent)."""
+    and its plan keeps every limit (verify, independent). At DEFAULT_STATIONS (the
+    default grid of a chain of 19 corners has 32 a corner, and the first of these chains
+    then plans on the first try)."""
     prog = _zigzag_programs(4)[which]
     lim = fp.Limits(100.0, 1000.0, 2e4)
-    plan = fp.plan(prog, lim, method="lp")
+    plan = fp.plan(prog, lim, method="lp", stations=_lp_core.DEFAULT_STATIONS)
     long = [d for d in plan.diagnostics["spans"] if d["stations"] > 300]
     assert len(long) == 1  # the chain is one span
     assert long[0]["corner_stations"] is True
@@ -560,3 +562,28 @@ def test_short_blends_that_stalled_between_stations_plan_as_one_span(monkeypatch
                         lambda self, a, b: np.zeros(self.dip_iv.size, dtype=bool))
     split = fp.plan_program(prog, lim, workers=1, progress=False).diagnostics["spans"]
     assert len(split) == 3 and split[1].get("split_from") is not None
+
+
+def test_default_stations_grow_with_the_corners_of_a_chain():
+    # one curve keeps DEFAULT_STATIONS; a chain gets STATIONS_PER_CORNER a corner blend,
+    # at most MAX_STATIONS; a chain without corners (tangent arcs) keeps DEFAULT_STATIONS
+    assert _lp_core.default_stations(EX1, 0.0, 1.0) == _lp_core.DEFAULT_STATIONS
+    prog = fp.read_gcode(PCB2GCODE_BLENDS)
+    ua = float(prog.stops[0])
+    edges = np.concatenate([[ua], _lp_core._knots(prog, ua, 1.0), [1.0]])
+    corners = int(np.count_nonzero(_lp_core._corners(prog, edges)))
+    assert corners == 14  # (the chain's blends; its lines are not corners)
+    assert _lp_core.default_stations(prog, ua, 1.0) == corners * _lp_core.STATIONS_PER_CORNER
+    arcs = fp.read_gcode("G21 G90 G64\nG0 X0 Y0\nG1 F600\n"
+                         + "".join(f"G2 X{10 * (k + 1)} Y0 I5 J0\nG3 X{10 * (k + 1) + 10} Y0 "
+                                   f"I5 J0\n" for k in range(0, 40, 2)))
+    assert len(arcs.pieces) == 79 and _lp_core.default_stations(arcs, 0.0, 1.0) == \
+        _lp_core.DEFAULT_STATIONS
+    # lines 198-221 planned whole: at the fixed 301 stations 2.6296 s, slower than the
+    # 2.5807 s of main's plan split at a joint (2027f03); with the stations of its
+    # corners faster (2.5712 s)
+    plan = fp.plan_program(prog, fp.Limits(vmax=100.0, amax=1000.0, jmax=2e4), workers=1,
+                           progress=False)
+    spans = plan.diagnostics["spans"]
+    assert len(spans) == 2 and spans[1]["stations"] >= corners * _lp_core.STATIONS_PER_CORNER
+    assert plan.total_time < 2.58
