@@ -381,19 +381,31 @@ def test_default_method_leaves_a_chain_of_pieces_to_the_optimizer(standin_core):
     assert tried.total_time == plan.total_time  # the same optimizer plan either way
 
 
-def test_default_method_tries_fp_cj_on_a_chain_where_the_optimizer_fails(monkeypatch):
+def test_default_method_leaves_a_chain_the_optimizer_fails_on_to_the_split(monkeypatch):
+    # FP_CJ is not run on the chain after the optimizer failed (on pcb2gcode's program
+    # it resolved none of 52 such chains); the span fails with both reasons, and the
+    # driver splits it at a joint and plans the parts, the single pieces with FP_CJ
     prog, lim = _blended_corner()
+    ran = []
 
     def fails(*args, **kwargs):
         raise InfeasibleError("stand-in: HiGHS status 8", step="lp", u=0.0)
 
+    def cj_spy(*args, **kwargs):
+        ran.append(args[3:5])
+        return cj_plan_span(*args, **kwargs)
+
     monkeypatch.setattr(auto_module.lp, "plan_span", fails)
-    with pytest.raises(InfeasibleError) as exc:  # (the span itself; the driver would split it)
-        auto_module.plan_span(SpanView(prog, 0.0, 1.0), lim, 0.0, 1.0, cj_budget=1)
+    monkeypatch.setattr(auto_module, "cj_plan_span", cj_spy)
+    with pytest.raises(InfeasibleError) as exc:
+        auto_module.plan_span(SpanView(prog, 0.0, 1.0), lim, 0.0, 1.0)
     msg = str(exc.value)
     assert "pieces: not tried, a chain of 3 pieces" in msg
-    assert "tried as the optimizer failed: budget:" in msg
     assert "LP: lp: stand-in: HiGHS status 8" in msg
+    assert ran == []
+    plan = fp.plan(prog, lim)  # the driver: split at the joints, FP_CJ per piece
+    assert ran and all(s["construction"] == "cj" for s in plan.diagnostics["spans"])
+    assert fp.verify(plan).ok
 
 
 @pytest.mark.parametrize("case", ["bspline", "half-circle", "helix"])

@@ -15,8 +15,10 @@ of several pieces of a composite (a G64 chain of lines, arcs and blends, where t
 jerk jumps at every joint) it is not tried by default (``cj_max_pieces``): measured on
 such spans of the CAM programs in ``../shared/gcode/cam`` (3 to 53 pieces), it resolved
 none of thirteen even without a step budget (1,100-4,300 steps each), and under its
-budget each cost 1-3 s before the optimizer planned it. Should the optimizer fail on
-such a span, FP_CJ is tried after all.
+budget each cost 1-3 s before the optimizer planned it. Nor is it tried where the
+optimizer fails on a chain: on pcb2gcode's program it had been, on 52 chains of 23-249
+pieces, and resolved none (85 s of the program's 394 s of planning); the driver splits
+such a chain at a joint instead and plans its parts.
 
 Speed caps besides vmax (per-axis velocity, chord error, per-piece feed caps): FP_CJ
 takes them only where they are one constant feed bound (a straight span, or equal
@@ -73,9 +75,8 @@ def plan_span(path: Path, limits: Limits, u_a: float, u_b: float,
         FP_CJ's budget for the span in construction steps (default
         ``DEFAULT_CJ_BUDGET``; None: no budget, FP_CJ runs to its end).
     cj_max_pieces : int or None, optional
-        FP_CJ is tried first only on spans of at most this many pieces of a composite
-        (default ``DEFAULT_CJ_MAX_PIECES``; None: on every span); on longer chains only
-        where the optimizer fails.
+        FP_CJ is tried only on spans of at most this many pieces of a composite
+        (default ``DEFAULT_CJ_MAX_PIECES``; None: on every span).
     search : {"full", "quick"}, optional
         FP_CJ's search depth (see :func:`.cj.plan_span`).
     stations, tol, max_iter : optional
@@ -145,10 +146,6 @@ def plan_span(path: Path, limits: Limits, u_a: float, u_b: float,
             _guard(path, limits, lp_res[0], "lp", u_a, u_b)
         except InfeasibleError as exc:
             lp_res, lp_error = None, _reason(exc)
-    if lp_res is None and chain and not cj_refused:  # the optimizer failed: FP_CJ after all
-        cj_res, why = _run_cj(path, limits, cj_limits, u_a, u_b, cj_opts)
-        cj_error = f"{cj_error}; " + (f"tried as the optimizer failed: {why}" if why
-                                      else "planned as the optimizer failed")
     if lp_res is None and cj_refused and not limits.has_speed_caps:
         # only the feed caps vary: FP_CJ under the slowest of them is a valid plan
         slow = constant_feed_limits(path, limits, u_a, u_b, slowest_feed=True)
