@@ -461,6 +461,42 @@ def test_certificate_on_seeded_random_profiles(seed):
     assert 1 - 1e-3 < peak <= 1 + 1e-9, (info, r)
 
 
+def _dense_peak(path, lim, segs, per_interval: int = 4097, per_quintic: int = 20001) -> float:
+    """The largest need of ``segs`` (a certified plan) on a dense sample, independent of
+    the certificate's: ``per_interval`` points in time on every station interval,
+    ``per_quintic`` on each end quintic."""
+    best = 0.0
+    for g in segs:
+        if isinstance(g, tl.StationArc):
+            for i in range(g.gamma.size):
+                tau = np.linspace(0.0, g.times[i + 1] - g.times[i], per_interval)
+                u, s, w, z = g.interval_state(np.full(per_interval, i), tau)
+                best = max(best, float(np.max(tl._ratios(path, lim, u, s, w, z))))
+        else:
+            u, s, w, z = g.state(g.t_start + np.linspace(0.0, g.duration, per_quintic))
+            best = max(best, float(np.max(tl._ratios(path, lim, u, s, w, z))))
+    return best
+
+
+@pytest.mark.parametrize("seed", [1, 7, 9])
+def test_certificate_locates_a_peak_between_its_samples(seed, monkeypatch):
+    """On 13 random station intervals the need peaks inside intervals, between the
+    certificate's REFINE_POINTS samples; located closely (PEAK_BAND), the certified plan
+    keeps every limit on a dense independent sample (4,097 points per interval). Without
+    the zoom (PEAK_ROUNDS = 0) the same plans exceed a limit by 2.8e-6 to 4.6e-6."""
+    rng = np.random.default_rng(seed)
+    path = fp.Polynomial([[0, *rng.uniform(-20, 20, 3)], [0, *rng.uniform(-20, 20, 3)]])
+    lim = fp.Limits(vmax=rng.uniform(20, 100), amax=rng.uniform(200, 1000, 2),
+                    jmax=rng.uniform(5e3, 3e4, 2))
+    x = np.sort(np.concatenate([[0.0, 1.0], rng.uniform(0, 1, 12)]))
+    profile = _from_b(x, 30 * np.sin(2 * np.pi * x) + 5 * np.sin(6 * np.pi * x))
+    segs, _ = tl.certify(path, lim, profile)
+    assert _dense_peak(path, lim, segs) <= 1.0
+    monkeypatch.setattr(tl, "PEAK_ROUNDS", 0)
+    segs, _ = tl.certify(path, lim, profile)
+    assert _dense_peak(path, lim, segs) > 1 + 5e-7  # (the test sees the miss)
+
+
 def _zigzag_programs(count: int) -> list:
     """G64 chains like a CAM pocket's: 20 lines of 3 mm at random turns, every corner
     blended within 0.05 mm (blends of about 0.1 mm between the lines), F1200."""

@@ -93,6 +93,15 @@ END_REFINE_SLACK = 0.25
 #: ulps within which a u is at a station of a StationArc (its stations are rebuilt from
 #: fractions of its u range: :meth:`StationArc.knots_u`)
 STATION_ULPS = 8
+#: needs within PEAK_BAND of the certificate's peak are located closely: each local
+#: maximum among such an interval's (or end quintic's) samples is bracketed by its two
+#: neighbours and sampled again on PEAK_POINTS fractions, PEAK_ROUNDS times (each round
+#: narrows the bracket PEAK_POINTS // 2 times). On REFINE_POINTS samples alone a smooth
+#: peak is missed by up to f'' h^2 / 8: a Cereal chain's binding jerk need 1.0226701
+#: against 1.0226806, and its plan went to 1.00003 of the jerk bound
+PEAK_BAND = 1e-3
+PEAK_POINTS = 17
+PEAK_ROUNDS = 3
 #: samples of an end interval when its m is chosen (the chosen one is checked again
 #: on REFINE_POINTS)
 END_POINTS = 41
@@ -1088,6 +1097,63 @@ def _inner_need(path: Path, limits: Limits, data: StationData, ends: tuple[End, 
     return 0.0
 
 
+def _zoomed_peak(need_at: Any, p: np.ndarray, need: np.ndarray, floor: float) -> float:
+    """The largest need about each local maximum of ``need`` (at fractions ``p``) that
+    reaches ``floor``: bracketed by its neighbours and sampled again on PEAK_POINTS
+    fractions, PEAK_ROUNDS times (``need_at``: fractions -> needs)."""
+    need = np.nan_to_num(need, nan=np.inf)
+    best = float(np.max(need))
+    n = need.size
+    for j in np.flatnonzero(need >= floor):
+        if (j > 0 and need[j - 1] > need[j]) or (j < n - 1 and need[j + 1] > need[j]):
+            continue  # (not a local maximum)
+        lo, hi = p[max(j - 1, 0)], p[min(j + 1, n - 1)]
+        for _ in range(PEAK_ROUNDS):
+            pp = np.linspace(lo, hi, PEAK_POINTS)
+            vals = np.nan_to_num(need_at(pp), nan=np.inf)
+            k = int(np.argmax(vals))
+            best = max(best, float(vals[k]))
+            lo, hi = pp[max(k - 1, 0)], pp[min(k + 1, PEAK_POINTS - 1)]
+    return best
+
+
+def _peak_needs(path: Path, limits: Limits, data: StationData, ends: tuple[End, End],
+                per: np.ndarray, fine: list[float], peak: float) -> tuple[float, float, float]:
+    """The needs of the interior intervals between the end quintics (``per`` raised in
+    place) and of the two end quintics (``fine``: their needs on :func:`_end_samples`),
+    located closely (:func:`_zoomed_peak`) wherever the sampled need is within
+    PEAK_BAND of ``peak``: (interior, start, end)."""
+    floor = peak * (1 - PEAK_BAND)
+    n = data.u.size - 1
+    lo, hi = ends[0].k, n - ends[1].k  # the intervals between the ends: lo .. hi-1
+    _, du, s0, b0, gamma, T = data.intervals  # (row i - 1: interval i)
+    p = np.linspace(0.0, 1.0, REFINE_POINTS)
+
+    def interval_need(i: int, pp: np.ndarray) -> np.ndarray:
+        y, sd, w, z = _linear_state(s0[i - 1], b0[i - 1], gamma[i - 1], T[i - 1] * pp)
+        uu = np.minimum(data.u[i] + y, data.u[i] + du[i - 1])
+        return _ratios(path, limits, uu, sd, w, z, pp == 1.0)
+
+    for i in lo + np.flatnonzero(per[lo:hi] >= floor):
+        per[i] = max(per[i], _zoomed_peak(lambda pp, i=i: interval_need(i, pp), p,
+                                          interval_need(i, p), floor))
+    out = [float(per[lo:hi].max()) if hi > lo else 0.0]
+    for side, end in enumerate(ends):
+        into_rest = bool(side)
+
+        def end_need(pp: np.ndarray, into_rest: bool = into_rest, end: End = end
+                     ) -> np.ndarray:
+            u, s, w, z = _end_points(data, into_rest, end, pp)
+            return _ratios(path, limits, u, s, w, z, (pp == 1.0) & (not into_rest))
+
+        if fine[side] < floor:
+            out.append(fine[side])
+            continue
+        pe = np.linspace(0.0, 1.0, _end_samples(end))
+        out.append(_zoomed_peak(end_need, pe, end_need(pe), floor))
+    return out[0], out[1], out[2]
+
+
 def certify(path: Path, limits: Limits, profile: Any, control: str = "LP"
             ) -> tuple[list[Segment], dict[str, Any]]:
     """Segments of a station profile that keep every limit, and what it took.
@@ -1147,6 +1213,8 @@ def certify(path: Path, limits: Limits, profile: Any, control: str = "LP"
             k_max[side] = ends[side].k // 2
     segs = build_segments(path, data, ends, control)
     need = max(inner, fine[0], fine[1], _breakpoint_needs(path, limits, segs))
+    # the needs near the binding one, located closely between samples (PEAK_BAND)
+    need = max(need, *_peak_needs(path, limits, data, ends, per, fine, need))
     if not np.isfinite(need):
         raise InfeasibleError("the time law of the station profile is not finite",
                               step="time law", u=float(data.u[0]))
