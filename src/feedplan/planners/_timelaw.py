@@ -93,15 +93,19 @@ END_REFINE_SLACK = 0.25
 #: ulps within which a u is at a station of a StationArc (its stations are rebuilt from
 #: fractions of its u range: :meth:`StationArc.knots_u`)
 STATION_ULPS = 8
-#: needs within PEAK_BAND of the certificate's peak are located closely: each local
-#: maximum among such an interval's (or end quintic's) samples is bracketed by its two
-#: neighbours and sampled again on PEAK_POINTS fractions, PEAK_ROUNDS times (each round
-#: narrows the bracket PEAK_POINTS // 2 times). On REFINE_POINTS samples alone a smooth
-#: peak is missed by up to f'' h^2 / 8: a Cereal chain's binding jerk need 1.0226701
-#: against 1.0226806, and its plan went to 1.00003 of the jerk bound
+#: peaks near the certificate's binding need are located closely: where an interval's
+#: (or end quintic's) sampled need is within PEAK_BAND of it and the parabola through
+#: its largest sample and their neighbours may rise to it, that bracket is sampled again
+#: on PEAK_POINTS fractions, PEAK_ROUNDS times (each round narrows it PEAK_POINTS // 2
+#: times). On REFINE_POINTS samples alone a smooth peak is missed by up to f'' h^2 / 8:
+#: a Cereal chain's binding jerk need 1.0226701 against 1.0226806, and its plan went to
+#: 1.00003 of the jerk bound
 PEAK_BAND = 1e-3
 PEAK_POINTS = 17
 PEAK_ROUNDS = 3
+#: samples per interval on which the brackets are found (the intervals' needs on
+#: REFINE_POINTS are known already; a coarser grid costs a quarter to bracket them)
+PEAK_GRID = 33
 #: samples of an end interval when its m is chosen (the chosen one is checked again
 #: on REFINE_POINTS)
 END_POINTS = 41
@@ -1097,23 +1101,38 @@ def _inner_need(path: Path, limits: Limits, data: StationData, ends: tuple[End, 
     return 0.0
 
 
-def _zoomed_peak(need_at: Any, p: np.ndarray, need: np.ndarray, floor: float) -> float:
-    """The largest need about each local maximum of ``need`` (at fractions ``p``) that
-    reaches ``floor``: bracketed by its neighbours and sampled again on PEAK_POINTS
-    fractions, PEAK_ROUNDS times (``need_at``: fractions -> needs)."""
-    need = np.nan_to_num(need, nan=np.inf)
-    best = float(np.max(need))
-    n = need.size
-    for j in np.flatnonzero(need >= floor):
-        if (j > 0 and need[j - 1] > need[j]) or (j < n - 1 and need[j + 1] > need[j]):
-            continue  # (not a local maximum)
-        lo, hi = p[max(j - 1, 0)], p[min(j + 1, n - 1)]
-        for _ in range(PEAK_ROUNDS):
-            pp = np.linspace(lo, hi, PEAK_POINTS)
-            vals = np.nan_to_num(need_at(pp), nan=np.inf)
-            k = int(np.argmax(vals))
-            best = max(best, float(vals[k]))
-            lo, hi = pp[max(k - 1, 0)], pp[min(k + 1, PEAK_POINTS - 1)]
+def _brackets(p: np.ndarray, need: np.ndarray, peak: float
+              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Rows of ``need`` (samples at fractions ``p``, one row per interval or quintic)
+    whose largest sample may hide a need of ``peak`` or more between its neighbours: the
+    parabola through the three samples rises above the sample by at least half of what
+    ``peak`` asks (a sample at either end of a row is exact: not bracketed). Returns the
+    rows and their brackets (the neighbours' fractions)."""
+    j = np.argmax(need, axis=1)
+    inner = (j > 0) & (j < p.size - 1)
+    rows = np.flatnonzero(inner)
+    j = j[rows]
+    f0, f1, f2 = (need[rows, j + d] for d in (-1, 0, 1))
+    curv = 2 * f1 - f0 - f2
+    with np.errstate(divide="ignore", invalid="ignore"):
+        rise = np.where(curv > 0, (f2 - f0) ** 2 / (8 * curv), 0.0)
+    keep = np.isfinite(f1) & (f1 + 2 * rise >= peak)
+    return rows[keep], p[j[keep] - 1], p[j[keep] + 1]
+
+
+def _zoomed(need_at: Any, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """Per bracket [lo, hi], the largest need on PEAK_POINTS fractions, the bracket
+    narrowed about the best of them PEAK_ROUNDS times (``need_at``: fractions of shape
+    (R, P) -> needs of that shape)."""
+    best = np.zeros(lo.size)
+    rows = np.arange(lo.size)
+    for _ in range(PEAK_ROUNDS):
+        pp = lo[:, None] + (hi - lo)[:, None] * np.linspace(0.0, 1.0, PEAK_POINTS)[None, :]
+        vals = np.nan_to_num(need_at(pp), nan=np.inf)
+        k = np.argmax(vals, axis=1)
+        best = np.maximum(best, vals[rows, k])
+        lo = pp[rows, np.maximum(k - 1, 0)]
+        hi = pp[rows, np.minimum(k + 1, PEAK_POINTS - 1)]
     return best
 
 
@@ -1121,36 +1140,48 @@ def _peak_needs(path: Path, limits: Limits, data: StationData, ends: tuple[End, 
                 per: np.ndarray, fine: list[float], peak: float) -> tuple[float, float, float]:
     """The needs of the interior intervals between the end quintics (``per`` raised in
     place) and of the two end quintics (``fine``: their needs on :func:`_end_samples`),
-    located closely (:func:`_zoomed_peak`) wherever the sampled need is within
-    PEAK_BAND of ``peak``: (interior, start, end)."""
+    located closely wherever a peak near ``peak`` may lie between two samples
+    (:func:`_brackets`, :func:`_zoomed`; candidates: sampled needs within PEAK_BAND of
+    ``peak``): (interior, start, end)."""
     floor = peak * (1 - PEAK_BAND)
     n = data.u.size - 1
     lo, hi = ends[0].k, n - ends[1].k  # the intervals between the ends: lo .. hi-1
     _, du, s0, b0, gamma, T = data.intervals  # (row i - 1: interval i)
-    p = np.linspace(0.0, 1.0, REFINE_POINTS)
+    p = np.linspace(0.0, 1.0, PEAK_GRID)
 
-    def interval_need(i: int, pp: np.ndarray) -> np.ndarray:
-        y, sd, w, z = _linear_state(s0[i - 1], b0[i - 1], gamma[i - 1], T[i - 1] * pp)
-        uu = np.minimum(data.u[i] + y, data.u[i] + du[i - 1])
-        return _ratios(path, limits, uu, sd, w, z, pp == 1.0)
+    def interval_needs(i: np.ndarray, pp: np.ndarray) -> np.ndarray:
+        r = i - 1
+        y, sd, w, z = _linear_state(s0[r, None], b0[r, None], gamma[r, None],
+                                    T[r, None] * pp)
+        uu = np.minimum(data.u[i, None] + y, data.u[i, None] + du[r, None])
+        shape = np.broadcast_shapes(uu.shape, pp.shape)
+        need = _ratios(path, limits, uu.ravel(), sd.ravel(), w.ravel(), z.ravel(),
+                       np.broadcast_to(pp == 1.0, shape).ravel())
+        return need.reshape(shape)
 
-    for i in lo + np.flatnonzero(per[lo:hi] >= floor):
-        per[i] = max(per[i], _zoomed_peak(lambda pp, i=i: interval_need(i, pp), p,
-                                          interval_need(i, p), floor))
+    cand = lo + np.flatnonzero(per[lo:hi] >= floor)
+    if cand.size:
+        rows, b_lo, b_hi = _brackets(p, interval_needs(cand, p[None, :]), peak)
+        if rows.size:
+            zoom = _zoomed(lambda pp: interval_needs(cand[rows], pp), b_lo, b_hi)
+            np.maximum.at(per, cand[rows], zoom)
     out = [float(per[lo:hi].max()) if hi > lo else 0.0]
     for side, end in enumerate(ends):
         into_rest = bool(side)
-
-        def end_need(pp: np.ndarray, into_rest: bool = into_rest, end: End = end
-                     ) -> np.ndarray:
-            u, s, w, z = _end_points(data, into_rest, end, pp)
-            return _ratios(path, limits, u, s, w, z, (pp == 1.0) & (not into_rest))
-
         if fine[side] < floor:
             out.append(fine[side])
             continue
+
+        def end_needs(pp: np.ndarray, into_rest: bool = into_rest, end: End = end
+                      ) -> np.ndarray:
+            u, s, w, z = _end_points(data, into_rest, end, pp.ravel())
+            return _ratios(path, limits, u, s, w, z,
+                           (pp.ravel() == 1.0) & (not into_rest)).reshape(pp.shape)
+
         pe = np.linspace(0.0, 1.0, _end_samples(end))
-        out.append(_zoomed_peak(end_need, pe, end_need(pe), floor))
+        rows, b_lo, b_hi = _brackets(pe, end_needs(pe[None, :]), peak)
+        out.append(max(fine[side], *_zoomed(end_needs, b_lo, b_hi)) if rows.size
+                   else fine[side])
     return out[0], out[1], out[2]
 
 
