@@ -31,8 +31,11 @@ OPTIONS = ("stations", "tol", "max_iter")
 #: certificate scaling above which the rows of the intervals that ask for it are
 #: tightened by their need and the profile solved again (:func:`._lp_core.reoptimize_span`)
 TIGHTEN_TOL = 2e-4
-#: most such rounds (each one more LP sequence on the same stations and a certificate)
-TIGHTEN_ROUNDS = 3
+#: most such rounds (each one more LP sequence on the same stations and a certificate).
+#: The first round pays; further ones rarely: on Cereal's program rounds 2-3 shortened
+#: machining by 0.15 % for 12 % more planning CPU, on a pcb2gcode excerpt by 0.04 % for
+#: 34 % more (benchmarks/REPORT.md); no suite curve needs a round at all
+TIGHTEN_ROUNDS = 1
 #: the optimizer's tries of a span, in order, each where the one before failed
 TRIES: tuple[dict[str, bool], ...] = ({}, {"corners": True}, {"relative": True})
 
