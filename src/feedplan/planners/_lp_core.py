@@ -44,9 +44,9 @@ there. T decreases monotonically; the iteration stops when the relative decrease
 below ``tol``. A fixed point is a KKT point of the station problem (the tangent rows
 have the true rows' gradients at a_ref).
 
-Stations (``stations=None`` or an int): ``stations=None`` is ``DEFAULT_STATIONS``, or
-``STATIONS_PER_CORNER`` per corner blend of a chain where that is more
-(:func:`default_stations`). A coarse solve on ``COARSE_STATIONS`` stations first, then
+Stations (``stations=None`` or an int): ``stations=None`` is ``DEFAULT_STATIONS``; in
+the fourth try (``dips``) ``STATIONS_PER_CORNER`` per corner blend of a chain where that
+is more (:func:`default_stations`). A coarse solve on ``COARSE_STATIONS`` stations first, then
 the fine grid: the rest intervals sized from the coarse solution
 (``REST_FRACTION`` of the first jerk phase, where b first peaks), graded away from them
 geometrically, and in between a density of arc length plus turning angle, with every
@@ -88,18 +88,22 @@ FIRST_TRIES = 5
 #: pcb2gcode's spans of short G64 blends the stall moved from station to station under
 #: the gradient (65 of its 68 failed planning tasks); these planned 11 of 13
 RELATIVE_TRIES = 5
-#: stations of the default (fine) grid: DEFAULT_STATIONS, or STATIONS_PER_CORNER per corner
-#: blend of a chain (:func:`_corners`) where that is more, up to MAX_STATIONS
-#: (:func:`default_stations`). At a fixed 301 a whole G64 chain planned slower than its
-#: halves split at a joint, each with 301 of its own: pcb2gcode's 25 chains that only the
-#: fourth try (``dips``) plans whole took 126.1 s whole at 301 against 94.4 s split;
+#: stations of the default (fine) grid: DEFAULT_STATIONS; in the fourth try (``dips``)
+#: STATIONS_PER_CORNER per corner blend of a chain (:func:`_corners`) where that is more,
+#: up to MAX_STATIONS (:func:`default_stations`). At a fixed 301 a whole G64 chain planned
+#: slower than its halves split at a joint, each with 301 of its own: pcb2gcode's 25
+#: chains that only the fourth try plans whole took 126.1 s whole at 301 against 94.4 s
+#: split;
 #: lines 198-221 (14 corners) 2.6296 s whole at 301, 2.5712 s at 448, 2.5807 s split.
 #: Per corner, not per piece: the blends of a chain of tangent arcs are no corners, and
 #: arcspiral's 1,999-piece span (15 corners; every knot is a station anyway) planned
 #: 0.4 % slower at 16 or 20 stations a piece (the 2,401 cap: 253.130 -> 254.133 s),
 #: 253.125 s by corners.
 #: Cereal (chains of up to 27 corners) 219.972 -> 217.625 s machining, plan CPU
-#: 62.3 -> 69.7 s; the CamBam turtle (at most 9 corners a chain) unchanged
+#: 62.3 -> 69.7 s; the CamBam turtle (at most 9 corners a chain) unchanged. On every
+#: span that grown count cost pcb2gcode's program 17 % more plan CPU for 1.6 % less
+#: machining; in the fourth try only, its failed spans 52 -> 11 and the plan's time
+#: 255.833 -> 255.048 s at the same CPU (243.3 / 253.4 s, one run each, side by side)
 DEFAULT_STATIONS = 301
 STATIONS_PER_CORNER = 32
 #: (pcb2gcode's largest chains, 75-124 corners: 2,401 stations cost 10-13 s a span)
@@ -304,8 +308,8 @@ def _knots(path: Any, ua: float, ub: float) -> np.ndarray:
 
 
 def default_stations(path: Any, ua: float, ub: float) -> int:
-    """Stations of the default fine grid of the span [u_a, u_b]: DEFAULT_STATIONS, or
-    STATIONS_PER_CORNER for each corner of a chain (:func:`_corners`) where that is
+    """Stations of the fourth try's fine grid of the span [u_a, u_b]: DEFAULT_STATIONS,
+    or STATIONS_PER_CORNER for each corner of a chain (:func:`_corners`) where that is
     more, at most MAX_STATIONS."""
     knots = _knots(path, ua, ub)
     if not knots.size:
@@ -1057,10 +1061,11 @@ def optimize_span(path: Any, limits: Any, u_a: float = 0.0, u_b: float = 1.0, *,
     u_a, u_b : float
         The span, 0 <= u_a < u_b <= 1.
     stations : None, int or array_like, shape (n+1,)
-        None: :func:`default_stations` adaptive stations; an int: about that many adaptive
-        stations (the grading next to the rest intervals and the knots add a few; a
-        uniform grid is not offered: near rest it converges as n^(-1/3) at best); an
-        array: these stations exactly (strictly increasing, from u_a to u_b, at least
+        None: ``DEFAULT_STATIONS`` adaptive stations (with ``dips``:
+        :func:`default_stations`); an int: about that many adaptive stations (the
+        grading next to the rest intervals and the knots add a few; a uniform grid is
+        not offered: near rest it converges as n^(-1/3) at best); an array: these
+        stations exactly (strictly increasing, from u_a to u_b, at least
         ``MIN_STATIONS``).
     tol : float
         Relative decrease of the station time below which the iteration stops.
@@ -1107,7 +1112,8 @@ def optimize_span(path: Any, limits: Any, u_a: float = 0.0, u_b: float = 1.0, *,
         aref = _first_reference(path, limits, ua, ub, u)
         bref = None
     else:
-        count = default_stations(path, ua, ub) if stations is None else int(stations)
+        count = ((default_stations(path, ua, ub) if dips else DEFAULT_STATIONS)
+                 if stations is None else int(stations))
         # coarse level: placement of the fine rest intervals and the first reference
         rest = _rest_estimate(path, limits, ua, ub)
         uc = _place(path, ua, ub, min(COARSE_STATIONS, count), rest, corners,
