@@ -20,7 +20,7 @@ from scipy.optimize import brentq
 import feedplan as fp
 from feedplan.errors import BudgetExceededError, InfeasibleError, InvalidInputError
 from feedplan.plan import Plan
-from feedplan.planners import _guard
+from feedplan.planners import _guard, _lp_core
 from feedplan.planners import _timelaw as tl
 from feedplan.planners import auto as auto_module
 from feedplan.planners import lp as lp_module
@@ -519,10 +519,12 @@ def test_optimizer_plans_a_chain_of_short_blends(which):
     station or none: the first of these chains stalls between stations, the fourth finds
     no profile with u-dot > 0 at every station. The optimizer then tries once more with
     at least PIECE_INTERVALS intervals on every corner blend and the pieces beside it,
-    and its plan keeps every limit (verify, independent)."""
+    and its plan keeps every limit (verify, independent). At DEFAULT_STATIONS (the
+    default grid of a chain of 19 corners has 32 a corner, and the first of these chains
+    then plans on the first try)."""
     prog = _zigzag_programs(4)[which]
     lim = fp.Limits(100.0, 1000.0, 2e4)
-    plan = fp.plan(prog, lim, method="lp")
+    plan = fp.plan(prog, lim, method="lp", stations=_lp_core.DEFAULT_STATIONS)
     long = [d for d in plan.diagnostics["spans"] if d["stations"] > 300]
     assert len(long) == 1  # the chain is one span
     assert long[0]["corner_stations"] is True
@@ -629,3 +631,81 @@ def test_the_certificate_sees_u_dot_peak_inside_an_interval():
         need = tl._ratios(line, lim, uu, s, w, z, left)
         assert need.max() == pytest.approx(1.0, rel=1e-12)
     assert np.sqrt(a0) * 10.0 < 0.99 * lim.vmax  # (the stations are well below it)
+
+
+#: pcb2gcode's multivibrator_back.ngc (G20, G64 P0.0004), lines 198-221: a chain of
+#: short blends between two reversals. At 716f243 its span [0.890, 1] failed every try
+#: of the optimizer (the LP's profile had u-dot > 0 at every station and u-dot^2 < 0
+#: between two, the time law's stall) and the driver split it at a joint
+PCB2GCODE_BLENDS = """G20 G90 G64 P0.0004
+G0 X-4.08449 Y-2.69280
+G1 F360
+G01 X-4.08544 Y-2.69338
+G01 X-4.27368 Y-2.59925
+G01 X-4.27367 Y-2.59859
+G01 X-4.27368 Y-2.59925
+G01 X-4.27458 Y-2.59976
+G01 X-4.28147 Y-2.60272
+G01 X-4.28718 Y-2.60439
+G01 X-4.29343 Y-2.60549
+G01 X-4.30121 Y-2.60585
+G01 X-4.30670 Y-2.60548
+G01 X-4.31285 Y-2.60439
+G01 X-4.31853 Y-2.60272
+G01 X-4.32402 Y-2.60043
+G01 X-4.32583 Y-2.59953
+G01 X-4.33129 Y-2.59630
+G01 X-4.33599 Y-2.59275
+G01 X-4.34030 Y-2.58871
+G01 X-4.34512 Y-2.58296
+G01 X-4.34558 Y-2.58229
+G01 X-4.34529 Y-2.58168
+G01 X-4.34558 Y-2.58229
+G01 X-4.65441 Y-2.58229
+G01 X-4.65471 Y-2.58166
+"""
+
+
+def test_short_blends_that_stalled_between_stations_plan_as_one_span(monkeypatch):
+    # the LP's rows a_i + b_i du_i >= 0 (u-dot^2 >= 0 between the stations), entered
+    # where a solution dips (the optimizer's fourth try), keep the profile from stalling
+    # between two stations: the chain is one span of the optimizer (no split), and the
+    # plan keeps every limit
+    prog = fp.read_gcode(PCB2GCODE_BLENDS)
+    lim = fp.Limits(vmax=100.0, amax=1000.0, jmax=2e4)
+    plan = fp.plan_program(prog, lim, workers=1, progress=False)
+    spans = plan.diagnostics["spans"]
+    assert len(prog.stops) == 1 and len(spans) == 2
+    assert all(d.get("split_from") is None for d in spans)
+    assert spans[1]["construction"] == "lp" and spans[1]["dip_rows"] is True
+    assert fp.verify(plan).ok
+    # without them (no dip ever enters an LP) the chain fails as at 716f243 and is split
+    monkeypatch.setattr(_lp_core._Model, "dips",
+                        lambda self, a, b: np.zeros(self.dip_iv.size, dtype=bool))
+    split = fp.plan_program(prog, lim, workers=1, progress=False).diagnostics["spans"]
+    assert len(split) == 3 and split[1].get("split_from") is not None
+
+
+def test_default_stations_grow_with_the_corners_of_a_chain():
+    # one curve keeps DEFAULT_STATIONS; a chain gets STATIONS_PER_CORNER a corner blend,
+    # at most MAX_STATIONS; a chain without corners (tangent arcs) keeps DEFAULT_STATIONS
+    assert _lp_core.default_stations(EX1, 0.0, 1.0) == _lp_core.DEFAULT_STATIONS
+    prog = fp.read_gcode(PCB2GCODE_BLENDS)
+    ua = float(prog.stops[0])
+    edges = np.concatenate([[ua], _lp_core._knots(prog, ua, 1.0), [1.0]])
+    corners = int(np.count_nonzero(_lp_core._corners(prog, edges)))
+    assert corners == 14  # (the chain's blends; its lines are not corners)
+    assert _lp_core.default_stations(prog, ua, 1.0) == corners * _lp_core.STATIONS_PER_CORNER
+    arcs = fp.read_gcode("G21 G90 G64\nG0 X0 Y0\nG1 F600\n"
+                         + "".join(f"G2 X{10 * (k + 1)} Y0 I5 J0\nG3 X{10 * (k + 1) + 10} Y0 "
+                                   f"I5 J0\n" for k in range(0, 40, 2)))
+    assert len(arcs.pieces) == 79 and _lp_core.default_stations(arcs, 0.0, 1.0) == \
+        _lp_core.DEFAULT_STATIONS
+    # lines 198-221 planned whole: at the fixed 301 stations 2.6296 s, slower than the
+    # 2.5807 s of main's plan split at a joint (2027f03); with the stations of its
+    # corners faster (2.5712 s)
+    plan = fp.plan_program(prog, fp.Limits(vmax=100.0, amax=1000.0, jmax=2e4), workers=1,
+                           progress=False)
+    spans = plan.diagnostics["spans"]
+    assert len(spans) == 2 and spans[1]["stations"] >= corners * _lp_core.STATIONS_PER_CORNER
+    assert plan.total_time < 2.58
