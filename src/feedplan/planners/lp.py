@@ -31,11 +31,14 @@ OPTIONS = ("stations", "tol", "max_iter")
 #: certificate scaling above which the rows of the intervals that ask for it are
 #: tightened by their need and the profile solved again (:func:`._lp_core.reoptimize_span`)
 TIGHTEN_TOL = 2e-4
-#: most such rounds (each one more LP sequence on the same stations and a certificate).
-#: The first round pays; further ones rarely: on Cereal's program rounds 2-3 shortened
-#: machining by 0.15 % for 12 % more planning CPU, on a pcb2gcode excerpt by 0.04 % for
-#: 34 % more (benchmarks/REPORT.md); no suite curve needs a round at all
-TIGHTEN_ROUNDS = 1
+#: most such rounds (each one more LP sequence on the same stations and a certificate)
+TIGHTEN_ROUNDS = 3
+#: a round after the first only where the one before left a scaling above 1 + this:
+#: after the first round the gain is mostly small (rounds 2-3 on every span shortened
+#: Cereal's machining by 0.15 % for 12 % more planning CPU, a pcb2gcode excerpt's by
+#: 0.04 % for 34 % more), but a span under varying feed caps kept 1.0023 after it (each
+#: block 0.2 % under its F) and 1.0003 after the second
+TIGHTEN_TOL_AGAIN = 1e-3
 #: the optimizer's tries of a span, in order, each where the one before failed; the
 #: fourth with the rows that keep u-dot^2 >= 0 between the stations (``dips``: on
 #: pcb2gcode's short G64 blends the LP's profile dipped below 0 between two stations in
@@ -152,7 +155,8 @@ def plan_span(path: Path, limits: Limits, u_a: float, u_b: float,
     dips = how.get("dips", False)
     rounds = 0
     slow = np.ones(profile.u.size)
-    while rounds < TIGHTEN_ROUNDS and info["lambda"] > 1 + TIGHTEN_TOL:
+    while rounds < TIGHTEN_ROUNDS and info["lambda"] > 1 + (TIGHTEN_TOL if rounds == 0
+                                                             else TIGHTEN_TOL_AGAIN):
         need = np.asarray(info["interval_need"])
         hot = np.flatnonzero(need > 1 + TIGHTEN_TOL)
         hot = hot[(hot > 0) & (hot < need.size - 1)]  # (the rest ends: the end quintics)
