@@ -296,3 +296,26 @@ def test_bad_tightening_factors_are_named(ex1, slow, match):
     q = np.broadcast_to(slow, ex1.u.shape) if np.ndim(slow) == 0 else slow
     with pytest.raises(InvalidInputError, match=match):
         _lp_core.reoptimize_span(EX1, EX1_LIMITS, ex1, q)
+
+
+def test_a_later_lp_without_optimal_status_ends_the_level_with_its_iterate(monkeypatch, ex1):
+    """HiGHS may end a later LP of a level without an optimal status ('unknown' on some
+    of pcb2gcode's chains, after the primal simplex too). The iterate in hand holds the
+    true rows (it lies inside its own tangent rows), so the level ends there: the
+    profile keeps every row at the stations, is slower than the converged one, and says
+    where it stopped."""
+    solve = _lp_core._LP.solve
+
+    def flaky(self, *args, **kwargs):
+        if self.model.n > 100 and self.count >= 3:  # the fine level's fourth LP
+            self.count += 1  # (as solve counts it, before HiGHS runs)
+            self.status = "unknown"
+            raise InfeasibleError("stand-in: HiGHS status 'unknown'", step="lp", u=0.0)
+        return solve(self, *args, **kwargs)
+
+    monkeypatch.setattr(_lp_core._LP, "solve", flaky)
+    prof = optimize_span(EX1, EX1_LIMITS)
+    assert prof.status == "stopped after 3 LPs: HiGHS status 'unknown'"
+    assert max(station_ratios(EX1, EX1_LIMITS, prof).values()) <= 1 + 1e-9
+    assert prof.time > ex1.time
+    assert np.all(prof.sd2[1:-1] > 0)

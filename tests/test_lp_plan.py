@@ -10,6 +10,7 @@ positions), and FP_CJ's exact plan.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -459,6 +460,57 @@ def test_certificate_on_seeded_random_profiles(seed):
     r = Plan(segs, "lp", lim, path).peak_ratios(256)
     peak = max(r["feed"], *r["acceleration"].values(), *r["jerk"].values())
     assert 1 - 1e-3 < peak <= 1 + 1e-9, (info, r)
+
+
+@pytest.mark.parametrize("later", ["converges", "fails"])
+def test_a_try_highs_stopped_is_kept_only_where_no_later_one_converges(monkeypatch, later):
+    # the first try's iteration ends early (HiGHS stopped a later LP: a valid profile,
+    # not converged); the second try's converged plan is taken where it has one, the
+    # stopped profile's certified plan where every later try fails
+    real = lp_module.optimize_span
+    tries = []
+
+    def optimize(path, limits, u_a, u_b, **how):
+        tries.append(how)
+        if len(tries) == 1:
+            prof = real(path, limits, u_a, u_b, max_iter=3)
+            return dataclasses.replace(prof, status="stopped after 2 LPs: HiGHS status "
+                                                    "'unknown'")
+        if later == "fails":
+            raise InfeasibleError("stand-in: HiGHS status 'unknown'", step="lp", u=0.0)
+        return real(path, limits, u_a, u_b, **how)
+
+    monkeypatch.setattr(lp_module, "optimize_span", optimize)
+    segs, diag = lp_module.plan_span(EX1, EX1_LIMITS, 0.0, 1.0)
+    assert len(tries) == (2 if later == "converges" else len(lp_module.TRIES))
+    assert diag["status"].startswith("stopped") == (later == "fails")
+    assert diag["corner_stations"] == (later == "converges")
+    _guard(EX1, EX1_LIMITS, segs, "lp", 0.0, 1.0)
+
+
+def test_a_failed_tightening_round_keeps_the_certified_plan(monkeypatch):
+    # ten blocks under their own F (one a tenth of the others) in one G64 span: the
+    # first certificate scales it by more than 1 + TIGHTEN_TOL, so a tightening round
+    # runs. Where that round fails (an LP or its certificate: InfeasibleError) the span
+    # keeps the certified plan it had, instead of failing and being split
+    blocks = ["G1 X10 Y0", "G2 X20 Y0 I5 J0", "G1 X30 Y0", "G1 X40 Y0", "G1 X50 Y0"]
+    feeds = [3000, 3000, 3000, 300, 3000]
+    prog = fp.read_gcode("G21 G17 G90 G64 P0.05\nG0 X0 Y0\n" + "\n".join(
+        f"{b} F{f}" for b, f in zip(blocks, feeds, strict=True)) + "\nM2\n")
+    assert prog.stops == ()
+    lim = fp.Limits(vmax=200, amax=1000, jmax=2e4)
+    view = SpanView(prog, 0.0, 1.0)
+    segs, diag = lp_module.plan_span(view, lim, 0.0, 1.0)
+    assert diag["tightened"] >= 1
+
+    def fails(*args, **kwargs):
+        raise InfeasibleError("stand-in: the tightened LP failed", step="lp", u=0.0)
+
+    monkeypatch.setattr(lp_module, "reoptimize_span", fails)
+    kept, kept_diag = lp_module.plan_span(view, lim, 0.0, 1.0)
+    assert kept_diag["tightened"] == 0 and kept_diag["lambda"] > 1 + lp_module.TIGHTEN_TOL
+    assert kept[-1].t_end >= segs[-1].t_end  # (the round it lost was a gain)
+    _guard(view, lim, kept, "lp", 0.0, 1.0)
 
 
 def _dense_peak(path, lim, segs, per_interval: int = 4097, per_quintic: int = 20001) -> float:

@@ -1008,7 +1008,14 @@ def _iterate(model: _Model, aref: np.ndarray, tol: float, max_iter: int,
     lower = LOWER_BOX
     for _ in range(max_iter - 1):
         g = model.grad(a)
-        a1, b1 = lp.solve(g / np.max(np.abs(g)), a, box=box, lower=lower)
+        try:
+            a1, b1 = lp.solve(g / np.max(np.abs(g)), a, box=box, lower=lower)
+        except InfeasibleError:
+            # HiGHS without an optimal status on a later LP (pcb2gcode's chains: 'unknown'
+            # after the primal simplex too): the iterate in hand holds the true rows (it
+            # is inside its own tangent rows), so the level ends there, not the span
+            lp.status = f"stopped after {lp.count - 1} LPs: HiGHS status {lp.status!r}"
+            break
         d = a1 - a
         t = _line_search(model, a, d)
         if t == 1.0:

@@ -142,15 +142,25 @@ def plan_span(path: Path, limits: Limits, u_a: float, u_b: float,
     # chains of short blends between lines, where the density leaves a blend without
     # stations); where that fails too, the first LPs' relative weights on the density's
     # stations; then the rows against u-dot^2 < 0 between stations. The last try's
-    # failure is the span's.
+    # failure is the span's. A try whose iteration HiGHS stopped (a later LP without an
+    # optimal status: its profile is valid, not converged) is kept only where no later
+    # try converges, the fastest of them
+    best: tuple[dict[str, bool], Any, list[Segment], dict[str, Any]] | None = None
     for k, how in enumerate(TRIES):
         try:
             profile = optimize_span(path, limits, u_a, u_b, **how, **opts)
             segs, info = certify(path, limits, profile)
-            break
         except InfeasibleError:
-            if k == len(TRIES) - 1:
+            if k == len(TRIES) - 1 and best is None:
                 raise
+            continue
+        if not str(profile.status).startswith("stopped"):
+            best = (how, profile, segs, info)
+            break
+        if best is None or info["time"] < best[3]["time"]:
+            best = (how, profile, segs, info)
+    assert best is not None  # (the last try raised otherwise)
+    how, profile, segs, info = best
     corners, relative = how.get("corners", False), how.get("relative", False)
     dips = how.get("dips", False)
     rounds = 0
@@ -166,9 +176,12 @@ def plan_span(path: Path, limits: Limits, u_a: float, u_b: float,
         for side in (0, 1):  # both stations of a hot interval
             np.maximum.at(q, hot + side, need[hot])
         slow = slow * q
-        tight = reoptimize_span(path, limits, profile, slow, dips=dips,
-                                **{k: v for k, v in opts.items() if k != "stations"})
-        segs_t, info_t = certify(path, limits, tight)
+        try:
+            tight = reoptimize_span(path, limits, profile, slow, dips=dips,
+                                    **{k: v for k, v in opts.items() if k != "stations"})
+            segs_t, info_t = certify(path, limits, tight)
+        except InfeasibleError:  # (the certified plan in hand stays the span's)
+            break
         rounds += 1
         if info_t["time"] >= info["time"]:
             break
