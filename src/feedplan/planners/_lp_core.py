@@ -169,6 +169,11 @@ HIGHS_OPTIONS: dict[str, Any] = {"primal_feasibility_tolerance": 1e-9}
 #: primal simplex, run once from scratch where an LP ends without an optimal status
 DEFAULT_SIMPLEX_STRATEGY = 1
 RETRY_SIMPLEX_STRATEGY = 4
+#: where the primal simplex ends without an optimal status too: HiGHS's interior point
+#: method (with its crossover to a basis), once more from scratch. On pcb2gcode's long
+#: G64 chains (78-249 pieces) both simplex runs ended 'unknown' on six first LPs of a
+#: level; the interior point method solved five
+RETRY_SOLVER = "ipm"
 #: trust region of the LPs that start from a coarse solution: a <= (1 + box) a_ref,
 #: box doubled after each full step (no lower bound: a = b = 0 stays feasible)
 TRUST_BOX = 0.25
@@ -936,6 +941,15 @@ class _LP:
                 self.h.run()
             finally:
                 self.h.setOptionValue("simplex_strategy", DEFAULT_SIMPLEX_STRATEGY)
+            self.runs += 1
+            status = self.h.getModelStatus()
+        if status != highspy.HighsModelStatus.kOptimal:
+            self.h.clearSolver()
+            self.h.setOptionValue("solver", RETRY_SOLVER)
+            try:
+                self.h.run()
+            finally:
+                self.h.setOptionValue("solver", "choose")
             self.runs += 1
             status = self.h.getModelStatus()
         self.status = self.h.modelStatusToString(status).lower()
