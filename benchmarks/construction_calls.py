@@ -22,6 +22,7 @@ from typing import Any
 from bench_programs import planned, read
 
 from feedplan.planners import auto, lp
+from feedplan.planners._view import pieces_in
 
 
 def _override(settings: list[str]) -> None:
@@ -46,7 +47,7 @@ def main() -> None:
     def cj(path, limits, cj_limits, u_a, u_b, opts):
         c0 = time.process_time()
         res, why = run_cj(path, limits, cj_limits, u_a, u_b, opts)
-        calls.append({"kind": "FP_CJ", "pieces": auto._pieces(path, u_a, u_b),
+        calls.append({"kind": "FP_CJ", "pieces": pieces_in(path, u_a, u_b),
                       "ok": res is not None, "cpu": time.process_time() - c0})
         return res, why
 
@@ -58,7 +59,7 @@ def main() -> None:
             ok = True
             return res
         finally:
-            calls.append({"kind": "optimizer", "pieces": auto._pieces(path, u_a, u_b),
+            calls.append({"kind": "optimizer", "pieces": pieces_in(path, u_a, u_b),
                           "ok": ok, "cpu": time.process_time() - c0})
 
     auto._run_cj, auto.lp.plan_span = cj, optimizer

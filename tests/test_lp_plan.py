@@ -488,6 +488,21 @@ def test_a_try_highs_stopped_is_kept_only_where_no_later_one_converges(monkeypat
     _guard(EX1, EX1_LIMITS, segs, "lp", 0.0, 1.0)
 
 
+def test_on_a_chain_a_try_highs_stopped_is_a_failure(monkeypatch):
+    # a chain can be split at a joint, and its halves (each with its own stations)
+    # planned faster than the stopped whole: the span fails, naming the stop
+    real = lp_module.optimize_span
+
+    def optimize(path, limits, u_a, u_b, **how):
+        prof = real(path, limits, u_a, u_b, max_iter=3, **how)
+        return dataclasses.replace(prof, status="stopped after 2 LPs: HiGHS status 'unknown'")
+
+    monkeypatch.setattr(lp_module, "optimize_span", optimize)
+    prog, lim = _blended_corner()
+    with pytest.raises(InfeasibleError, match="stopped after 2 LPs"):
+        lp_module.plan_span(SpanView(prog, 0.0, 1.0), lim, 0.0, 1.0)
+
+
 def test_a_failed_tightening_round_keeps_the_certified_plan(monkeypatch):
     # ten blocks under their own F (one a tenth of the others) in one G64 span: the
     # first certificate scales it by more than 1 + TIGHTEN_TOL, so a tightening round

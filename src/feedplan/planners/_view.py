@@ -282,3 +282,13 @@ def remap_segment(seg: Any, path: Path, a: float, b: float) -> Any:
         x, sd, w = d[k].as_tuple()
         d[k] = [g(x), c * sd, c * w]
     return segment_from_dict(path, d)
+
+
+def pieces_in(path: Path, u_a: float, u_b: float) -> int:
+    """How many pieces of a composite the span [u_a, u_b] covers (1 for other paths; a
+    span view holds its span's pieces)."""
+    if isinstance(path, SpanView):
+        return len(path.pieces)
+    if isinstance(path, Composite):
+        return int(path.piece_index(u_b, "left")) - int(path.piece_index(u_a, "right")) + 1
+    return 1

@@ -42,7 +42,7 @@ from ..paths.composite import Composite
 from . import lp
 from ._constant_feed import constant_feed_limits
 from ._scurve import straight_span
-from ._view import SpanView
+from ._view import SpanView, pieces_in
 from .cj import plan_span as cj_plan_span
 from .driver import _guard
 
@@ -126,7 +126,7 @@ def plan_span(path: Path, limits: Limits, u_a: float, u_b: float,
                                "auto")
 
     cj_res, cj_error, cj_refused = None, None, False
-    pieces = _pieces(path, u_a, u_b)
+    pieces = pieces_in(path, u_a, u_b)
     chain = max_pieces is not None and pieces > max_pieces
     try:
         cj_limits = constant_feed_limits(path, limits, u_a, u_b)
@@ -187,16 +187,6 @@ def _run_cj(path: Path, limits: Limits, cj_limits: Limits, u_a: float, u_b: floa
 def _reason(exc: InfeasibleError) -> str:
     """'step: message' of an InfeasibleError (step 'budget' where FP_CJ ran out of time)."""
     return f"{exc.step}: {exc}" if exc.step else str(exc)
-
-
-def _pieces(path: Path, u_a: float, u_b: float) -> int:
-    """How many pieces of a composite the span [u_a, u_b] covers (1 for other paths; a
-    span view holds its span's pieces)."""
-    if isinstance(path, SpanView):
-        return len(path.pieces)
-    if isinstance(path, Composite):
-        return int(path.piece_index(u_b, "left")) - int(path.piece_index(u_a, "right")) + 1
-    return 1
 
 
 def _straight(path: Path, u_a: float, u_b: float) -> bool:

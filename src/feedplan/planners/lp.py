@@ -25,6 +25,7 @@ from ..limits import Limits
 from ..paths.base import Path
 from ._lp_core import optimize_span, reoptimize_span
 from ._timelaw import certify
+from ._view import pieces_in
 
 #: options passed on to the optimizer, each with its rule (checked here, once)
 OPTIONS = ("stations", "tol", "max_iter")
@@ -143,18 +144,25 @@ def plan_span(path: Path, limits: Limits, u_a: float, u_b: float,
     # stations); where that fails too, the first LPs' relative weights on the density's
     # stations; then the rows against u-dot^2 < 0 between stations. The last try's
     # failure is the span's. A try whose iteration HiGHS stopped (a later LP without an
-    # optimal status: its profile is valid, not converged) is kept only where no later
-    # try converges, the fastest of them
+    # optimal status: its profile is valid, not converged) is kept on one curve only
+    # where no later try converges, the fastest of them. A chain of pieces fails instead
+    # and the driver splits it at a joint: of pcb2gcode's ten chains planned so, their
+    # halves were faster on eight (by up to 9 %; each half has its own stations)
     best: tuple[dict[str, bool], Any, list[Segment], dict[str, Any]] | None = None
+    chain = pieces_in(path, u_a, u_b) > 1
     for k, how in enumerate(TRIES):
         try:
             profile = optimize_span(path, limits, u_a, u_b, **how, **opts)
+            stopped = str(profile.status).startswith("stopped")
+            if stopped and chain:
+                raise InfeasibleError(f"grid optimizer: {profile.status}", step="lp",
+                                      u=u_a)
             segs, info = certify(path, limits, profile)
         except InfeasibleError:
             if k == len(TRIES) - 1 and best is None:
                 raise
             continue
-        if not str(profile.status).startswith("stopped"):
+        if not stopped:
             best = (how, profile, segs, info)
             break
         if best is None or info["time"] < best[3]["time"]:
