@@ -324,12 +324,12 @@ def test_a_later_lp_without_optimal_status_ends_the_level_with_its_iterate(monke
 def test_an_lp_both_simplex_runs_leave_goes_to_the_interior_point_method(monkeypatch, ex1):
     """With the simplex held to 0 iterations no LP ends optimal under the dual or the
     primal simplex; HiGHS's interior point method (RETRY_SOLVER, with its crossover)
-    solves each one, to the same profile. With the simplex as the last retry too the
-    span fails."""
+    solves each one, to the same profile, and the status says so. With the simplex as
+    the last retry too the span fails."""
     monkeypatch.setattr(_lp_core, "HIGHS_OPTIONS",
                         {**_lp_core.HIGHS_OPTIONS, "simplex_iteration_limit": 0})
     prof = optimize_span(EX1, EX1_LIMITS)
-    assert prof.status == "optimal"
+    assert prof.status == "optimal after an interior point retry"
     assert prof.time == pytest.approx(ex1.time, rel=1e-9)
     monkeypatch.setattr(_lp_core, "RETRY_SOLVER", "simplex")
     with pytest.raises(InfeasibleError, match="HiGHS status"):

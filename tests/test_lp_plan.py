@@ -488,44 +488,45 @@ def test_a_try_highs_stopped_is_kept_only_where_no_later_one_converges(monkeypat
     _guard(EX1, EX1_LIMITS, segs, "lp", 0.0, 1.0)
 
 
-def test_on_a_chain_a_try_highs_stopped_is_a_failure(monkeypatch):
+@pytest.mark.parametrize("status", ["stopped after 2 LPs: HiGHS status 'unknown'",
+                                    "optimal after an interior point retry"])
+def test_on_a_chain_a_try_highs_needed_rescuing_is_a_failure(monkeypatch, status):
     # a chain can be split at a joint, and its halves (each with its own stations)
-    # planned faster than the stopped whole: the span fails, naming the stop
+    # planned faster than the whole: the span fails, naming the status
     real = lp_module.optimize_span
 
     def optimize(path, limits, u_a, u_b, **how):
-        prof = real(path, limits, u_a, u_b, max_iter=3, **how)
-        return dataclasses.replace(prof, status="stopped after 2 LPs: HiGHS status 'unknown'")
+        return dataclasses.replace(real(path, limits, u_a, u_b, max_iter=3, **how),
+                                   status=status)
 
     monkeypatch.setattr(lp_module, "optimize_span", optimize)
     prog, lim = _blended_corner()
-    with pytest.raises(InfeasibleError, match="stopped after 2 LPs"):
+    with pytest.raises(InfeasibleError, match=status.split(":")[0]):
         lp_module.plan_span(SpanView(prog, 0.0, 1.0), lim, 0.0, 1.0)
 
 
-def test_a_failed_tightening_round_keeps_the_certified_plan(monkeypatch):
-    # ten blocks under their own F (one a tenth of the others) in one G64 span: the
-    # first certificate scales it by more than 1 + TIGHTEN_TOL, so a tightening round
-    # runs. Where that round fails (an LP or its certificate: InfeasibleError) the span
-    # keeps the certified plan it had, instead of failing and being split
-    blocks = ["G1 X10 Y0", "G2 X20 Y0 I5 J0", "G1 X30 Y0", "G1 X40 Y0", "G1 X50 Y0"]
-    feeds = [3000, 3000, 3000, 300, 3000]
-    prog = fp.read_gcode("G21 G17 G90 G64 P0.05\nG0 X0 Y0\n" + "\n".join(
-        f"{b} F{f}" for b, f in zip(blocks, feeds, strict=True)) + "\nM2\n")
-    assert prog.stops == ()
-    lim = fp.Limits(vmax=200, amax=1000, jmax=2e4)
-    view = SpanView(prog, 0.0, 1.0)
-    segs, diag = lp_module.plan_span(view, lim, 0.0, 1.0)
+def test_a_failed_tightening_round_keeps_the_certified_plan_on_one_curve(monkeypatch):
+    # the 7-point B-spline at 61 stations: the first certificate scales it by more than
+    # 1 + TIGHTEN_TOL, so a tightening round runs. Where that round fails (an LP or its
+    # certificate: InfeasibleError) the curve keeps the certified plan it had; a chain
+    # fails instead, and the driver splits it at a joint (its halves plan faster)
+    path = fp.BSpline([[0, 0], [10, 15], [25, -5], [35, 20], [50, 0], [60, 12], [70, 0]], 3)
+    lim = fp.Limits(vmax=60, amax=500, jmax=1e4)
+    segs, diag = lp_module.plan_span(path, lim, 0.0, 1.0, stations=61)
     assert diag["tightened"] >= 1
 
     def fails(*args, **kwargs):
         raise InfeasibleError("stand-in: the tightened LP failed", step="lp", u=0.0)
 
     monkeypatch.setattr(lp_module, "reoptimize_span", fails)
-    kept, kept_diag = lp_module.plan_span(view, lim, 0.0, 1.0)
+    kept, kept_diag = lp_module.plan_span(path, lim, 0.0, 1.0, stations=61)
     assert kept_diag["tightened"] == 0 and kept_diag["lambda"] > 1 + lp_module.TIGHTEN_TOL
     assert kept[-1].t_end >= segs[-1].t_end  # (the round it lost was a gain)
-    _guard(view, lim, kept, "lp", 0.0, 1.0)
+    _guard(path, lim, kept, "lp", 0.0, 1.0)
+    prog, chain_lim = _blended_corner()
+    monkeypatch.setattr(lp_module, "TIGHTEN_TOL", 0.0)  # (a round on the chain too)
+    with pytest.raises(InfeasibleError, match="the tightened LP failed"):
+        lp_module.plan_span(SpanView(prog, 0.0, 1.0), chain_lim, 0.0, 1.0)
 
 
 def _dense_peak(path, lim, segs, per_interval: int = 4097, per_quintic: int = 20001) -> float:

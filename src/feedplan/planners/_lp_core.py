@@ -823,6 +823,7 @@ class _LP:
         self.count = 0  # LPs (one per call of solve)
         self.runs = 0  # HiGHS runs (row generation rounds included)
         self.status = ""
+        self.rescued = False  # (an LP solved by the interior point retry)
         self.order = np.empty(0, dtype=np.int64)  # global row ids, in HiGHS's row order
         self.basis: Any = None
         cols = np.repeat(np.arange(model.ncol), np.diff(model.start))
@@ -952,6 +953,7 @@ class _LP:
                 self.h.setOptionValue("solver", "choose")
             self.runs += 1
             status = self.h.getModelStatus()
+            self.rescued = self.rescued or status == highspy.HighsModelStatus.kOptimal
         self.status = self.h.modelStatusToString(status).lower()
         if status != highspy.HighsModelStatus.kOptimal:
             raise InfeasibleError(
@@ -1128,6 +1130,7 @@ def optimize_span(path: Any, limits: Any, u_a: float = 0.0, u_b: float = 1.0, *,
                                 "feed bound the rest-to-rest problem has no finite optimum)")
     tol = float(tol)
     total = 0
+    rescued = False
     if stations is not None and not isinstance(stations, int | np.integer):
         u = _check_station_array(stations, ua, ub)
         aref = _first_reference(path, limits, ua, ub, u)
@@ -1143,6 +1146,7 @@ def optimize_span(path: Any, limits: Any, u_a: float = 0.0, u_b: float = 1.0, *,
         ac, bc, _, lpc = _iterate(mc, _rough(mc), max(tol, COARSE_TOL), max_iter,
                                   relative=relative)
         total += lpc.count
+        rescued = lpc.rescued
         if limits.jerk(dim) is not None:
             rest = _rest_from_profile(uc, ac, bc)
         u = _place(path, ua, ub, count, rest, corners)
@@ -1154,7 +1158,16 @@ def optimize_span(path: Any, limits: Any, u_a: float = 0.0, u_b: float = 1.0, *,
     a[0] = a[-1] = b[0] = b[-1] = 0.0
     b = _fit_b(u, a, b)
     return StationProfile(u=u, sd2=a, sdd=b, time=model.time(a), iterations=total,
-                          status=lp.status, history=tuple(hist))
+                          status=_status(lp, rescued), history=tuple(hist))
+
+
+def _status(lp: _LP, rescued: bool = False) -> str:
+    """The profile's status: its last LP's HiGHS status, 'stopped after N LPs: ...'
+    where HiGHS ended a later LP without an optimal one, with ' after an interior point
+    retry' where one of its LPs (``rescued``: one of another level's) needed it."""
+    if lp.rescued or rescued:
+        return f"{lp.status} after an interior point retry"
+    return lp.status
 
 
 #: relative residual of the rows a_{i+1} - a_i = (b_i + b_{i+1}) du_i above which b is
@@ -1223,7 +1236,7 @@ def reoptimize_span(path: Any, limits: Any, profile: StationProfile, slow: Any, 
     a[0] = a[-1] = b[0] = b[-1] = 0.0
     b = _fit_b(u, a, b)
     return StationProfile(u=u, sd2=a, sdd=b, time=model.time(a),
-                          iterations=profile.iterations + lp.count, status=lp.status,
+                          iterations=profile.iterations + lp.count, status=_status(lp),
                           history=tuple(hist))
 
 

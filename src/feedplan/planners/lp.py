@@ -145,16 +145,18 @@ def plan_span(path: Path, limits: Limits, u_a: float, u_b: float,
     # stations; then the rows against u-dot^2 < 0 between stations. The last try's
     # failure is the span's. A try whose iteration HiGHS stopped (a later LP without an
     # optimal status: its profile is valid, not converged) is kept on one curve only
-    # where no later try converges, the fastest of them. A chain of pieces fails instead
-    # and the driver splits it at a joint: of pcb2gcode's ten chains planned so, their
-    # halves were faster on eight (by up to 9 %; each half has its own stations)
+    # where no later try converges, the fastest of them. On a chain of pieces such a try,
+    # one that needed HiGHS's interior point retry, and a failed tightening round fail
+    # instead, and the driver splits the chain at a joint as it always did: of
+    # pcb2gcode's ten chains planned whole so, the halves were faster on eight (by up to
+    # 10 %; each half has its own stations), the program 254.603 s against 256.935 s
     best: tuple[dict[str, bool], Any, list[Segment], dict[str, Any]] | None = None
     chain = pieces_in(path, u_a, u_b) > 1
     for k, how in enumerate(TRIES):
         try:
             profile = optimize_span(path, limits, u_a, u_b, **how, **opts)
             stopped = str(profile.status).startswith("stopped")
-            if stopped and chain:
+            if chain and (stopped or str(profile.status).endswith("interior point retry")):
                 raise InfeasibleError(f"grid optimizer: {profile.status}", step="lp",
                                       u=u_a)
             segs, info = certify(path, limits, profile)
@@ -188,7 +190,9 @@ def plan_span(path: Path, limits: Limits, u_a: float, u_b: float,
             tight = reoptimize_span(path, limits, profile, slow, dips=dips,
                                     **{k: v for k, v in opts.items() if k != "stations"})
             segs_t, info_t = certify(path, limits, tight)
-        except InfeasibleError:  # (the certified plan in hand stays the span's)
+        except InfeasibleError:  # (on one curve the certified plan in hand stays)
+            if chain:
+                raise
             break
         rounds += 1
         if info_t["time"] >= info["time"]:
