@@ -156,9 +156,8 @@ def plan_span(path: Path, limits: Limits, u_a: float, u_b: float,
         try:
             profile = optimize_span(path, limits, u_a, u_b, **how, **opts)
             stopped = str(profile.status).startswith("stopped")
-            if chain and (stopped or str(profile.status).endswith("interior point retry")):
-                raise InfeasibleError(f"grid optimizer: {profile.status}", step="lp",
-                                      u=u_a)
+            if chain:
+                _refuse_rescued(profile, u_a)
             segs, info = certify(path, limits, profile)
         except InfeasibleError:
             if k == len(TRIES) - 1 and best is None:
@@ -189,6 +188,8 @@ def plan_span(path: Path, limits: Limits, u_a: float, u_b: float,
         try:
             tight = reoptimize_span(path, limits, profile, slow, dips=dips,
                                     **{k: v for k, v in opts.items() if k != "stations"})
+            if chain:
+                _refuse_rescued(tight, u_a)
             segs_t, info_t = certify(path, limits, tight)
         except InfeasibleError:  # (on one curve the certified plan in hand stays)
             if chain:
@@ -205,3 +206,12 @@ def plan_span(path: Path, limits: Limits, u_a: float, u_b: float,
             "end_m": tuple(e.m for e in info["ends"]), "tightened": rounds,
             "corner_stations": corners, "relative_weights": relative, "dip_rows": dips}
     return segs, diag
+
+
+def _refuse_rescued(profile: Any, u_a: float) -> None:
+    """Raise InfeasibleError where HiGHS needed rescuing on ``profile`` (a later LP
+    stopped without an optimal status, or the interior point retry): on a chain, whose
+    halves plan faster (see :func:`plan_span`)."""
+    status = str(profile.status)
+    if status.startswith("stopped") or status.endswith("interior point retry"):
+        raise InfeasibleError(f"grid optimizer: {status}", step="lp", u=u_a)
