@@ -927,6 +927,18 @@ class _LP:
                        starts, self._entry_col[sel].astype(np.int32), vals[sel])
         self.order = np.concatenate([self.order, new])
 
+    def _rerun(self, option: str, value: Any, default: Any) -> Any:
+        """HiGHS once more from scratch with ``option`` at ``value`` (then ``default``
+        again): its model status."""
+        self.h.clearSolver()
+        self.h.setOptionValue(option, value)
+        try:
+            self.h.run()
+        finally:
+            self.h.setOptionValue(option, default)
+        self.runs += 1
+        return self.h.getModelStatus()
+
     def _run(self) -> np.ndarray:
         mdl = self.model
         self.h.run()
@@ -936,23 +948,10 @@ class _LP:
             # the dual simplex can stop without a status on a badly scaled LP (a helix
             # with 300 graded stations at a rest interval of 1e-6: 'unknown', from a
             # warm or a cold start alike); the primal simplex from scratch, once
-            self.h.clearSolver()
-            self.h.setOptionValue("simplex_strategy", RETRY_SIMPLEX_STRATEGY)
-            try:
-                self.h.run()
-            finally:
-                self.h.setOptionValue("simplex_strategy", DEFAULT_SIMPLEX_STRATEGY)
-            self.runs += 1
-            status = self.h.getModelStatus()
+            status = self._rerun("simplex_strategy", RETRY_SIMPLEX_STRATEGY,
+                                 DEFAULT_SIMPLEX_STRATEGY)
         if status != highspy.HighsModelStatus.kOptimal:
-            self.h.clearSolver()
-            self.h.setOptionValue("solver", RETRY_SOLVER)
-            try:
-                self.h.run()
-            finally:
-                self.h.setOptionValue("solver", "choose")
-            self.runs += 1
-            status = self.h.getModelStatus()
+            status = self._rerun("solver", RETRY_SOLVER, "choose")
             self.rescued = self.rescued or status == highspy.HighsModelStatus.kOptimal
         self.status = self.h.modelStatusToString(status).lower()
         if status != highspy.HighsModelStatus.kOptimal:

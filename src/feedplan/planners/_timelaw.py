@@ -947,6 +947,15 @@ def _end_samples(end: End) -> int:
     return int(min(8193, (REFINE_POINTS - 1) * end.k + 1))
 
 
+def _interval_points(data: StationData, i: Any, tau: Any):
+    """(u, s, w, z) of the interior interval(s) ``i`` (stations i, i + 1; 1 .. n-2) at
+    local times ``tau`` (broadcast against ``i``), u held inside the interval."""
+    _, du, s0, b0, gamma, _ = data.intervals  # (row i - 1: interval i)
+    r = np.asarray(i) - 1
+    y, sd, w, z = _linear_state(s0[r], b0[r], gamma[r], tau)
+    return np.minimum(data.u[i] + y, data.u[i] + du[r]), sd, w, z
+
+
 def _sample(path: Path, data: StationData, ends: tuple[End, End], points: int,
             only: np.ndarray | None = None, fine_ends: bool = False):
     """(u, s, w, z, piece, left) on every piece's own time grid of ``points`` samples
@@ -955,7 +964,7 @@ def _sample(path: Path, data: StationData, ends: tuple[End, End], points: int,
     there). Pieces: 0 the start quintic, 1 .. q the interior intervals, q + 1 the end
     quintic; ``only`` restricts to those pieces; ``fine_ends`` samples the end quintics
     on :func:`_end_samples` points instead."""
-    _, du, s0, b0, gamma, T = _interior(data, ends)
+    _, _, s0, b0, gamma, T = _interior(data, ends)
     q = T.size
     want = np.ones(q + 2, dtype=bool) if only is None else np.isin(np.arange(q + 2), only)
     p = np.linspace(0.0, 1.0, points)
@@ -968,10 +977,8 @@ def _sample(path: Path, data: StationData, ends: tuple[End, End], points: int,
                           np.full(pe.size, idx), (pe == 1.0) & (not into_rest)))
     sel = np.flatnonzero(want[1:-1])
     if sel.size:
-        u0 = data.u[ends[0].k:ends[0].k + q]
-        tau = T[sel, None] * p[None, :]
-        y, sd, w, z = _linear_state(s0[sel, None], b0[sel, None], gamma[sel, None], tau)
-        uu = np.minimum(u0[sel, None] + y, u0[sel, None] + du[sel, None])
+        at = ends[0].k + sel  # (the intervals themselves)
+        uu, sd, w, z = _interval_points(data, at[:, None], T[sel, None] * p[None, :])
         parts.append((uu.ravel(), sd.ravel(), w.ravel(), z.ravel(),
                       np.repeat(sel + 1, p.size), np.tile(p == 1.0, sel.size)))
         # u-dot's peak inside an interval, where u-ddot falls through 0 (gamma < 0:
@@ -986,8 +993,7 @@ def _sample(path: Path, data: StationData, ends: tuple[End, End], points: int,
             inside = t_top < T[top]
             top, t_top = top[inside], t_top[inside]
         if top.size:
-            y, sd, w, z = _linear_state(s0[top], b0[top], gamma[top], t_top)
-            parts.append((np.minimum(u0[top] + y, u0[top] + du[top]), sd, w, z, top + 1,
+            parts.append((*_interval_points(data, ends[0].k + top, t_top), top + 1,
                           np.zeros(top.size, dtype=bool)))
     return tuple(np.concatenate([pt[k] for pt in parts]) for k in range(6))
 
@@ -1146,14 +1152,11 @@ def _peak_needs(path: Path, limits: Limits, data: StationData, ends: tuple[End, 
     floor = peak * (1 - PEAK_BAND)
     n = data.u.size - 1
     lo, hi = ends[0].k, n - ends[1].k  # the intervals between the ends: lo .. hi-1
-    _, du, s0, b0, gamma, T = data.intervals  # (row i - 1: interval i)
+    T = data.intervals[5]  # (row i - 1: interval i)
     p = np.linspace(0.0, 1.0, PEAK_GRID)
 
     def interval_needs(i: np.ndarray, pp: np.ndarray) -> np.ndarray:
-        r = i - 1
-        y, sd, w, z = _linear_state(s0[r, None], b0[r, None], gamma[r, None],
-                                    T[r, None] * pp)
-        uu = np.minimum(data.u[i, None] + y, data.u[i, None] + du[r, None])
+        uu, sd, w, z = _interval_points(data, i[:, None], T[i - 1, None] * pp)
         shape = np.broadcast_shapes(uu.shape, pp.shape)
         need = _ratios(path, limits, uu.ravel(), sd.ravel(), w.ravel(), z.ravel(),
                        np.broadcast_to(pp == 1.0, shape).ravel())
