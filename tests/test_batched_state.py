@@ -24,6 +24,7 @@ from feedplan.arcs import AxisMotionArc, ConstantSpeedArc, Segment, State
 from feedplan.sampling import kinematics_at, sample_times
 
 LIM = Limits(vmax=60.0, amax=500.0, jmax=1e4)
+CHAIN = "G21 G90 G64 P0.05\nG1 X10 Y0 F6000\nG1 X10 Y5\nG1 X3 Y9\nG1 X0 Y0\n"
 PROGRAM = ("G1 X10 Y0 F6000\nG1 X10 Y5\nG2 X14 Y9 I4 J0\nG1 X0 Y8\n"
            "G3 X-4 Y4 I0 J-4\nG1 X0 Y0\n")
 
@@ -73,13 +74,16 @@ def planned(case: str, method: str) -> Plan:
                             [70, 0]], 3),
         "bezier": Bezier([[0, 0], [10, 0], [0, 10], [10, 10]]),
     }
-    path = (feedplan.read_gcode(PROGRAM, exact_stop=method == "ca") if case == "program"
-            else paths[case])
+    if case == "chain":  # lines and blends: the corner look-ahead's cubics
+        path = feedplan.read_gcode(CHAIN)
+    else:
+        path = (feedplan.read_gcode(PROGRAM, exact_stop=method == "ca") if case == "program"
+                else paths[case])
     return feedplan.plan(path, LIM, method=method, workers=1, progress=False)
 
 
 CASES = [(c, m) for c in ("example1", "bspline", "bezier", "program")
-         for m in ("ca", "cj", "lp", "auto")]
+         for m in ("ca", "cj", "lp", "auto")] + [("chain", "auto")]
 
 
 @pytest.mark.parametrize(("case", "method"), CASES)
@@ -123,7 +127,8 @@ def test_kinematics_at_and_t_at_equal_the_per_segment_forms(case, method):
 
 def test_every_built_in_class_is_batched_in_these_plans():
     """The plans above reach every registered form (a constant-speed arc at the
-    Bezier's inflection), so the comparisons above cover every class."""
+    Bezier's inflection, the look-ahead's cubics on the chain), so the comparisons
+    above cover every class."""
     seen = set()
     for case, method in CASES:
         plan = planned(case, method)

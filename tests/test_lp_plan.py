@@ -371,12 +371,12 @@ def test_default_method_leaves_a_chain_of_pieces_to_the_optimizer(standin_core):
     """On a span of several pieces FP_CJ is not tried first (cj_max_pieces, default 1);
     with cj_max_pieces=None it is, and gives up within its budget of one step."""
     prog, lim = _blended_corner()
-    plan = fp.plan(prog, lim)
+    plan = fp.plan(prog, lim, lookahead=False)
     d = plan.diagnostics["spans"][0]
     assert d["construction"] == "lp" and d["time_cj"] is None
     assert d["cj_error"] == "pieces: not tried, a chain of 3 pieces (cj_max_pieces=1)"
     assert fp.verify(plan).ok
-    tried = fp.plan(prog, lim, cj_max_pieces=None, cj_budget=1)
+    tried = fp.plan(prog, lim, cj_max_pieces=None, cj_budget=1, lookahead=False)
     e = tried.diagnostics["spans"][0]
     assert e["construction"] == "lp" and e["cj_error"].startswith("budget:")
     assert tried.total_time == plan.total_time  # the same optimizer plan either way
@@ -399,12 +399,12 @@ def test_default_method_leaves_a_chain_the_optimizer_fails_on_to_the_split(monke
     monkeypatch.setattr(auto_module.lp, "plan_span", fails)
     monkeypatch.setattr(auto_module, "cj_plan_span", cj_spy)
     with pytest.raises(InfeasibleError) as exc:
-        auto_module.plan_span(SpanView(prog, 0.0, 1.0), lim, 0.0, 1.0)
+        auto_module.plan_span(SpanView(prog, 0.0, 1.0), lim, 0.0, 1.0, lookahead=False)
     msg = str(exc.value)
     assert "pieces: not tried, a chain of 3 pieces" in msg
     assert "LP: lp: stand-in: HiGHS status 8" in msg
     assert ran == []
-    plan = fp.plan(prog, lim)  # the driver: split at the joints, FP_CJ per piece
+    plan = fp.plan(prog, lim, lookahead=False)  # the driver: split at the joints, FP_CJ per piece
     assert ran and all(s["construction"] == "cj" for s in plan.diagnostics["spans"])
     assert fp.verify(plan).ok
 
@@ -615,7 +615,7 @@ def test_default_method_splits_a_span_no_construction_plans(monkeypatch):
 
     monkeypatch.setattr(auto_module.lp, "plan_span", fails_on_chains)
     whole = (0.0, 1.0)
-    plan = fp.plan(prog, lim, cj_budget=1)
+    plan = fp.plan(prog, lim, cj_budget=1, lookahead=False)
     spans = plan.diagnostics["spans"]
     cut = [prog.piece_ranges[i][0] for i in range(prog.n_pieces)] + [1.0]
     assert [(d["u_start"], d["u_end"]) for d in spans] == list(zip(cut[:-1], cut[1:], strict=True))
@@ -741,7 +741,7 @@ def test_short_blends_that_stalled_between_stations_plan_as_one_span(monkeypatch
     # plan keeps every limit
     prog = fp.read_gcode(PCB2GCODE_BLENDS)
     lim = fp.Limits(vmax=100.0, amax=1000.0, jmax=2e4)
-    plan = fp.plan_program(prog, lim, workers=1, progress=False)
+    plan = fp.plan_program(prog, lim, workers=1, progress=False, lookahead=False)
     spans = plan.diagnostics["spans"]
     assert len(prog.stops) == 1 and len(spans) == 2
     assert all(d.get("split_from") is None for d in spans)
@@ -750,7 +750,8 @@ def test_short_blends_that_stalled_between_stations_plan_as_one_span(monkeypatch
     # without them (no dip ever enters an LP) the chain fails as at 716f243 and is split
     monkeypatch.setattr(_lp_core._Model, "dips",
                         lambda self, a, b: np.zeros(self.dip_iv.size, dtype=bool))
-    split = fp.plan_program(prog, lim, workers=1, progress=False).diagnostics["spans"]
+    split = fp.plan_program(prog, lim, workers=1, progress=False,
+                            lookahead=False).diagnostics["spans"]
     assert len(split) == 3 and split[1].get("split_from") is not None
 
 
@@ -773,7 +774,7 @@ def test_default_stations_grow_with_the_corners_of_a_chain():
     # 2.5807 s of main's plan split at a joint (2027f03); with the stations of its
     # corners faster (2.5712 s)
     plan = fp.plan_program(prog, fp.Limits(vmax=100.0, amax=1000.0, jmax=2e4), workers=1,
-                           progress=False)
+                           progress=False, lookahead=False)
     spans = plan.diagnostics["spans"]
     assert len(spans) == 2 and spans[1]["stations"] >= corners * _lp_core.STATIONS_PER_CORNER
     assert plan.total_time < 2.58

@@ -20,6 +20,14 @@ optimizer fails on a chain: on pcb2gcode's program it had been, on 52 chains of 
 pieces, and resolved none (85 s of the program's 394 s of planning); the driver splits
 such a chain at a joint instead and plans its parts.
 
+On a chain of lines whose corners are blends, arcs or helices, with lines at both
+ends (pcb2gcode's traces, most G64 chains of CAM programs), the corner look-ahead
+(:mod:`.lookahead`: S-curves on the lines, a constant speed through each corner) plans
+first, in closed form; where its plan passes the final guard neither FP_CJ nor the
+optimizer runs (``lookahead=False``: the optimizer plans such chains too). On
+pcb2gcode's chains it took 1/20 of the optimizer's CPU, and its plans were between
+7 % faster and 4 % slower than the optimizer's (``benchmarks/REPORT.md``).
+
 Speed caps besides vmax (per-axis velocity, chord error, per-piece feed caps): FP_CJ
 takes them only where they are one constant feed bound (a straight span, or equal
 feed caps along it; :mod:`._constant_feed`). Elsewhere the span goes to the optimizer
@@ -39,6 +47,7 @@ from ..errors import InfeasibleError, InvalidInputError
 from ..limits import Limits
 from ..paths.base import Path
 from ..paths.composite import Composite
+from . import lookahead as chain_lookahead
 from . import lp
 from ._constant_feed import constant_feed_limits
 from ._scurve import straight_span
@@ -59,7 +68,7 @@ DEFAULT_CJ_BUDGET = 320
 DEFAULT_CJ_MAX_PIECES = 1
 
 #: options of this method besides the optimizer's (:data:`.lp.OPTIONS`)
-OPTIONS = ("cj_budget", "cj_max_pieces", "search")
+OPTIONS = ("cj_budget", "cj_max_pieces", "search", "lookahead")
 
 
 def plan_span(path: Path, limits: Limits, u_a: float, u_b: float,
@@ -79,6 +88,10 @@ def plan_span(path: Path, limits: Limits, u_a: float, u_b: float,
         (default ``DEFAULT_CJ_MAX_PIECES``; None: on every span).
     search : {"full", "quick"}, optional
         FP_CJ's search depth (see :func:`.cj.plan_span`).
+    lookahead : bool, optional
+        True (default): a chain of lines and corners (:func:`.lookahead.applies`) is
+        planned by the corner look-ahead where its plan passes the final guard; False:
+        by FP_CJ and the optimizer as every other span.
     stations, tol, max_iter : optional
         The optimizer's options (see :func:`.lp.plan_span`).
 
@@ -86,7 +99,7 @@ def plan_span(path: Path, limits: Limits, u_a: float, u_b: float,
     -------
     segments : list of Segment
     diagnostics : dict
-        ``construction`` (``"cj"`` or ``"lp"``), ``guarded`` (True: the chosen plan
+        ``construction`` (``"cj"``, ``"lp"`` or ``"lookahead"``), ``guarded`` (True: the chosen plan
         passed the final guard under ``limits``), ``time_cj`` [s] (None where FP_CJ gave
         up), ``time_lp`` [s] (None where the optimizer was not run or failed),
         ``cj_error`` and ``lp_error`` (the reason, or None), ``lp_lambda`` (the
@@ -119,6 +132,10 @@ def plan_span(path: Path, limits: Limits, u_a: float, u_b: float,
         raise InvalidInputError("auto (FP_CJ and the grid optimizer, jerk-confined) needs "
                                 "jmax (per-axis jerk bound); got jmax=None (method='ca' "
                                 "plans without it)")
+    use_lookahead = options.get("lookahead", True)
+    if not isinstance(use_lookahead, bool | np.bool_):
+        raise InvalidInputError(f"auto option lookahead must be True or False; got "
+                                f"{use_lookahead!r}")
     cj_opts: dict[str, Any] = {"budget": budget}
     if "search" in options:
         cj_opts["search"] = options["search"]
@@ -128,6 +145,19 @@ def plan_span(path: Path, limits: Limits, u_a: float, u_b: float,
     cj_res, cj_error, cj_refused = None, None, False
     pieces = pieces_in(path, u_a, u_b)
     chain = max_pieces is not None and pieces > max_pieces
+    la_error = None
+    if use_lookahead and chain_lookahead.applies(path, u_a, u_b):
+        try:
+            la_segs, la_diag = chain_lookahead.plan_span(path, limits, u_a, u_b)
+            _guard(path, limits, la_segs, "auto", u_a, u_b)
+        except InfeasibleError as exc:
+            la_error = _reason(exc)
+        else:
+            diag = dict(la_diag)
+            diag.update(construction="lookahead", guarded=True, time_cj=None,
+                        time_lp=None, cj_error="not run: the chain's look-ahead plan",
+                        lp_error="not run: the chain's look-ahead plan", lp_lambda=None)
+            return la_segs, diag
     try:
         cj_limits = constant_feed_limits(path, limits, u_a, u_b)
     except InvalidInputError as exc:  # a speed cap FP_CJ does not take on this span
@@ -157,7 +187,8 @@ def plan_span(path: Path, limits: Limits, u_a: float, u_b: float,
     t_lp = None if lp_res is None else float(lp_res[0][-1].t_end - lp_res[0][0].t_start)
     if cj_res is None and lp_res is None:
         raise InfeasibleError(f"auto: neither construction planned the span [{u_a:.6g}, "
-                              f"{u_b:.6g}]: FP_CJ: {cj_error}; LP: {lp_error}",
+                              f"{u_b:.6g}]: FP_CJ: {cj_error}; LP: {lp_error}"
+                              + ("" if la_error is None else f"; look-ahead: {la_error}"),
                               step="auto", u=u_a)
     # FP_CJ's plan is exact: it wins a tie
     take_cj = cj_res is not None and (t_lp is None or (t_cj is not None and t_cj <= t_lp))
@@ -167,7 +198,7 @@ def plan_span(path: Path, limits: Limits, u_a: float, u_b: float,
     diag = dict(own)
     diag.update(construction="cj" if take_cj else "lp", guarded=True, time_cj=t_cj,
                 time_lp=t_lp,
-                cj_error=cj_error, lp_error=lp_error,
+                cj_error=cj_error, lp_error=lp_error, lookahead_error=la_error,
                 lp_lambda=None if lp_res is None else lp_res[1].get("lambda"))
     return segs, diag
 

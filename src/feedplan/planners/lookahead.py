@@ -1,0 +1,311 @@
+"""Corner look-ahead on a chain of lines: S-curves on the lines, a constant u-dot
+through the corners between them.
+
+A G64 chain of a G-code program (pcb2gcode's traces, a CAM pocket) is mostly lines
+joined by the short quintic blends of :mod:`feedplan.blend`, here and there an arc.
+The controller's classical plan for it is the look-ahead: a speed per corner, an
+S-curve on each line between the speeds at its two ends. This module writes that
+plan in closed form, without an optimizer:
+
+* **Lines.** On a line piece of the span the view's parameter x moves uniformly
+  (r' constant, the composite splits u by arc length), so the per-axis bounds are
+  bounds on x's own derivatives: x-dot <= v (feed, per-axis velocity, the piece's
+  F), |x-ddot| <= a = min_k A_k / |r'_k|, |x-dddot| <= j = min_k J_k / |r'_k|. From
+  x-dot = c_0 to c_1, both with x-ddot = 0, over a distance D the time-optimal
+  motion is the S-curve that rises to a peak v_p (jerk, [acceleration], jerk),
+  cruises there if v_p = v, and falls (:func:`ramp_distance`, :func:`line_profile`).
+* **Corners.** The pieces between two lines (quintic blends) are crossed at
+  one constant x-dot c: every axis then moves with velocity r'_k c, acceleration
+  r''_k c^2 and jerk r'''_k c^3, and c is the largest value for which these and the
+  speed caps hold on every point of the run (:func:`corner_caps`, sampled and
+  zoomed onto the tightest point, then lowered by ``CORNER_MARGIN``). At the joint
+  of a line and a corner x-ddot = 0 on both sides and r'' = 0 on the line, so the
+  axis acceleration is continuous (zero) there; the jerk jumps by a finite amount.
+* **Look-ahead.** The speeds at the corners are lowered until every line can change
+  from the speed at its start to the speed at its end within its length: a backward
+  pass from rest at the span's end, then a forward one from rest at its start
+  (:func:`reach`: the highest speed a line reaches from a given one).
+
+The plan is exact (every segment a cubic in time, :class:`._cubic_law.CubicArc`),
+starts and ends at rest and keeps every bound; the caller's final guard checks it.
+It is not the time-optimal plan of the chain: through a corner the optimum changes
+its speed, here it is constant at the corner's tightest point. On pcb2gcode's traces,
+whose corners are a few hundredths of a millimetre long, the difference is measured
+in ``benchmarks/REPORT.md``.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from scipy.optimize import brentq
+
+from ..arcs import Segment, State
+from ..errors import InfeasibleError
+from ..limits import Limits
+from ..paths.base import Path
+from ..paths.polynomial import Bezier
+from ..paths.primitives import Line
+from ..speed_caps import path_sd2_cap
+from ._cubic_law import cubic_phase
+from ._view import SpanView
+
+#: samples per curved piece of the corner speed's first pass, and of each zoom
+CORNER_POINTS = 33
+ZOOM_POINTS = 17
+ZOOM_ROUNDS = 3
+#: the corner speed is this share below the least allowed speed found on the samples
+#: (the least between them is lower by less than this after the zooms)
+CORNER_MARGIN = 1e-4
+#: the samples' inset from a piece's ends, as a share of its width
+CORNER_INSET = 1e-7
+#: the curved pieces a corner may hold: the quintic blends of :mod:`feedplan.blend`.
+#: Not arcs and helices: a corner's one speed is its tightest point's, and a blend
+#: into an arc is much tighter than the arc (on Cereal's chains of lines, blends and
+#: helices such plans took 1.9-4.9 times the optimizer's)
+BLEND_DEGREE = 5
+#: relative tolerance of a line's distance check (round-off of the passes)
+DISTANCE_RTOL = 1e-9
+
+
+def applies(path: Any, u_a: float, u_b: float) -> bool:
+    """Whether the span is a chain this construction plans: a span view of several
+    pieces, lines at both ends, every other piece a line or a quintic blend."""
+    if not isinstance(path, SpanView) or (u_a, u_b) != (0.0, 1.0) or len(path.pieces) < 2:
+        return False
+    pieces = path.pieces
+    if not (isinstance(pieces[0], Line) and isinstance(pieces[-1], Line)):
+        return False
+    return all(isinstance(p, Line) or (isinstance(p, Bezier) and p.degree == BLEND_DEGREE)
+               for p in pieces)
+
+
+# ------------------------------------------------------------------ one line, closed form
+def ramp_time(dv: float, a: float, j: float) -> float:
+    """Duration [s] of the S-curve ramp that changes x-dot by ``dv`` >= 0 from and to
+    x-ddot = 0 under |x-ddot| <= a (inf allowed) and |x-dddot| <= j."""
+    if dv * j >= a * a:
+        return dv / a + a / j
+    return 2.0 * math.sqrt(dv / j)
+
+
+def ramp_distance(v0: float, v1: float, a: float, j: float) -> float:
+    """Distance the ramp from x-dot ``v0`` to ``v1`` covers: by the symmetry of its
+    acceleration in time, its mean speed is (v0 + v1) / 2 (inf where v1 is)."""
+    if math.isinf(v1):
+        return math.inf
+    return 0.5 * (v0 + v1) * ramp_time(abs(v1 - v0), a, j)
+
+
+def reach(v0: float, D: float, a: float, j: float, vcap: float) -> float:
+    """The highest x-dot <= ``vcap`` a ramp from ``v0`` reaches within distance ``D``.
+
+    With dv the rise: where the ramp keeps below the acceleration bound (dv < a^2/j),
+    D = (2 v0 + dv) sqrt(dv / j) is a depressed cubic in y = sqrt(dv),
+    y^3 + 2 v0 y - D sqrt(j) = 0, with one real root (Cardano's, in a form without
+    cancellation); beyond, D = (2 v0 + dv)(dv / a + a / j) / 2 is a quadratic in dv."""
+    if D <= 0.0:
+        return min(v0, vcap)
+    if ramp_distance(v0, vcap, a, j) <= D:
+        return vcap
+    if math.isinf(a) or D <= ramp_distance(v0, v0 + a * a / j, a, j):
+        P, S = 2.0 * v0 / 3.0, 0.5 * D * math.sqrt(j)  # y^3 + 3 P y - 2 S = 0
+        w2 = (S + math.sqrt(S * S + P**3)) ** (2.0 / 3.0)
+        y = 2.0 * S / (w2 + P + P * P / w2)
+        dv = y * y
+    else:
+        B, C = a * a / j + 2.0 * v0, 2.0 * a * (v0 * a / j - D)  # dv^2 + B dv + C = 0
+        dv = -2.0 * C / (B + math.sqrt(B * B - 4.0 * C))
+    return min(v0 + dv, vcap)
+
+
+def line_profile(v0: float, v1: float, D: float, a: float, j: float, vcap: float
+                 ) -> tuple[float, float]:
+    """(peak x-dot, cruise duration [s]) of the fastest motion over distance ``D`` from
+    ``v0`` to ``v1`` (both at x-ddot = 0): rise to the peak, cruise where the peak is
+    ``vcap``, fall. Needs ramp_distance(v0, v1) <= D (to round-off)."""
+    lo = max(v0, v1)
+    if math.isfinite(vcap):
+        used = ramp_distance(v0, vcap, a, j) + ramp_distance(vcap, v1, a, j)
+        if used <= D:
+            return vcap, (D - used) / vcap
+
+    def excess(vp: float) -> float:
+        return ramp_distance(v0, vp, a, j) + ramp_distance(vp, v1, a, j) - D
+
+    if excess(lo) >= 0.0:
+        return lo, 0.0
+    # every ramp of rise dv covers at least dv^1.5 / sqrt(j): a bracket from above
+    hi = min(vcap, lo + (D * D * j) ** (1.0 / 3.0))
+    if excess(hi) <= 0.0:
+        return hi, 0.0
+    return brentq(excess, lo, hi, xtol=1e-15 * hi, rtol=4 * np.finfo(float).eps), 0.0
+
+
+def _ramp_phases(v_from: float, v_to: float, a: float, j: float
+                 ) -> list[tuple[str, float, float, bool]]:
+    """(control, x-dddot, duration, ends the ramp) of the ramp's phases."""
+    dv = abs(v_to - v_from)
+    if dv == 0.0:
+        return []
+    up = v_to > v_from
+    sj = j if up else -j
+    name = ("J+", "J-") if up else ("J-", "J+")
+    if dv * j >= a * a:
+        t_j, t_a = a / j, dv / a - a / j
+        phases = [(name[0], sj, t_j), ("A+" if up else "A-", 0.0, t_a), (name[1], -sj, t_j)]
+    else:
+        t_j = math.sqrt(dv / j)
+        phases = [(name[0], sj, t_j), (name[1], -sj, t_j)]
+    kept = [p for p in phases if p[2] > 0.0]
+    return [(*p, m == len(kept) - 1) for m, p in enumerate(kept)]
+
+
+# ------------------------------------------------------------------ the chain's bounds
+def line_bounds(path: SpanView, limits: Limits, lines: list[int]
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(v, a, j) of each line piece in the view's parameter (see the module's
+    docstring), each shape (len(lines),)."""
+    e = path._x_edges
+    mid = np.array([0.5 * (e[i] + e[i + 1]) for i in lines])
+    D = path.derivatives(mid)
+    v = np.sqrt(path_sd2_cap(path, limits, mid, D))
+    r1 = np.abs(D[1])
+
+    def per_u(bound: np.ndarray | None) -> np.ndarray:
+        if bound is None:
+            return np.full(len(lines), np.inf)
+        with np.errstate(divide="ignore"):
+            return np.min(np.where(r1 > 0, bound[None, :] / np.where(r1 > 0, r1, 1.0),
+                                   np.inf), axis=1)
+
+    return v, per_u(limits.acceleration(path.dim)), per_u(limits.jerk(path.dim))
+
+
+def _allowed(path: SpanView, limits: Limits, x: np.ndarray) -> np.ndarray:
+    """The largest constant x-dot at each x of a curved piece, shape (n,)."""
+    D = path.derivatives(x)
+    c = np.sqrt(path_sd2_cap(path, limits, x, D))
+    with np.errstate(divide="ignore"):
+        for order, bound, root in ((2, limits.acceleration(path.dim), np.sqrt),
+                                   (3, limits.jerk(path.dim), np.cbrt)):
+            if bound is not None:
+                c = np.minimum(c, root(np.min(bound[None, :] / np.abs(D[order]), axis=1)))
+    return c
+
+
+def corner_caps(path: SpanView, limits: Limits, curved: list[int]) -> np.ndarray:
+    """The largest constant x-dot on each curved piece ``curved``, shape (m,).
+
+    Sampled at ``CORNER_POINTS`` points of each piece, then ``ZOOM_ROUNDS`` times at
+    ``ZOOM_POINTS`` points between the neighbours of the tightest sample (one batch
+    over every piece per round); lowered by ``CORNER_MARGIN``."""
+    e = path._x_edges
+    lo = np.array([e[i] for i in curved])
+    hi = np.array([e[i + 1] for i in curved])
+    # just inside the piece (a joint belongs to its other piece), by more than the
+    # rounding of the view's x to the program's u; the speed allowed there differs from
+    # the end's by far less than the margin
+    inset = CORNER_INSET * (hi - lo)
+    lo_in, hi_in = lo + inset, hi - inset
+    best = np.full(len(curved), np.inf)
+    a, b = lo_in, hi_in
+    for n in (CORNER_POINTS, *([ZOOM_POINTS] * ZOOM_ROUNDS)):
+        p = np.linspace(0.0, 1.0, n)
+        x = a[:, None] + (b - a)[:, None] * p[None, :]
+        c = _allowed(path, limits, x.ravel()).reshape(x.shape)
+        k = np.argmin(c, axis=1)
+        rows = np.arange(len(curved))
+        best = np.minimum(best, c[rows, k])
+        h = (b - a) / (n - 1)
+        at = x[rows, k]
+        a, b = np.maximum(at - h, lo_in), np.minimum(at + h, hi_in)
+    return best * (1.0 - CORNER_MARGIN)
+
+
+# ------------------------------------------------------------------ the construction
+def plan_span(path: Path, limits: Limits, u_a: float = 0.0, u_b: float = 1.0
+              ) -> tuple[list[Segment], dict[str, Any]]:
+    """The look-ahead plan of the chain [u_a, u_b] = [0, 1] of a span view.
+
+    Returns
+    -------
+    segments : list of Segment
+        :class:`._cubic_law.CubicArc` phases, from rest to rest.
+    diagnostics : dict
+        ``lines`` and ``corners`` (how many), ``corner_speed`` (the slowest corner's
+        feed [mm/s], None without corners).
+
+    Raises
+    ------
+    InfeasibleError
+        The span is not such a chain (:func:`applies`), or a corner admits no speed.
+    """
+    if not isinstance(path, SpanView) or not applies(path, u_a, u_b):
+        raise InfeasibleError("look-ahead: the span is not a chain of lines and corners "
+                              "with lines at both ends", step="look-ahead", u=u_a)
+    if limits.jmax is None:
+        raise InfeasibleError("look-ahead: needs jmax", step="look-ahead", u=u_a)
+    e = path._x_edges
+    kinds = [isinstance(p, Line) for p in path.pieces]
+    lines = [i for i, k in enumerate(kinds) if k]
+    curved = [i for i, k in enumerate(kinds) if not k]
+    v, a, j = line_bounds(path, limits, lines)
+    piece_cap = dict(zip(curved, corner_caps(path, limits, curved), strict=True)) if curved \
+        else {}
+    n = len(lines)
+    # node i: between line i - 1 and line i (0 and n: rest at the span's ends)
+    cap = np.zeros(n + 1)
+    run_caps: list[float] = []
+    for i in range(1, n):
+        run = range(lines[i - 1] + 1, lines[i])
+        c = min([v[i - 1], v[i], *(piece_cap[k] for k in run)])
+        if len(run):
+            run_caps.append(c)
+        if not c > 0.0:
+            raise InfeasibleError(f"look-ahead: no positive speed through the corner at "
+                                  f"x = {e[lines[i]]:.9g}", step="look-ahead", u=e[lines[i]])
+        cap[i] = c
+    D = np.array([e[i + 1] - e[i] for i in lines])
+    c = cap.copy()
+    for i in range(n - 1, -1, -1):
+        c[i] = min(c[i], reach(c[i + 1], D[i], a[i], j[i], v[i]))
+    for i in range(n):
+        c[i + 1] = min(c[i + 1], reach(c[i], D[i], a[i], j[i], v[i]))
+    segs: list[Segment] = []
+    t = 0.0
+    st = State(0.0, 0.0, 0.0)
+    for i, piece in enumerate(lines):
+        if i > 0 and piece > lines[i - 1] + 1:  # the corner's constant speed
+            x0, x1 = e[lines[i - 1] + 1], e[piece]
+            g = cubic_phase(path, "C", t, State(x0, c[i], 0.0), (x1 - x0) / c[i], 0.0,
+                            end_u=x1, end_w=0.0)
+            segs.append(g)
+            t = g.t_end
+        st = State(e[piece], c[i], 0.0)
+        v0, v1 = float(c[i]), float(c[i + 1])
+        if ramp_distance(v0, v1, a[i], j[i]) > D[i] * (1 + DISTANCE_RTOL):
+            raise InfeasibleError(f"look-ahead: the line at x = {e[piece]:.9g} cannot "
+                                  f"change its speed from {v0:.9g} to {v1:.9g} within its "
+                                  f"length (the passes' round-off)", step="look-ahead",
+                                  u=e[piece])
+        vp, cruise = line_profile(v0, v1, D[i], a[i], j[i], v[i])
+        phases = _ramp_phases(v0, vp, a[i], j[i])
+        if cruise > 0.0:
+            phases.append(("V", 0.0, cruise, True))
+        phases += _ramp_phases(vp, v1, a[i], j[i])
+        for m, (name, z, dur, w_zero) in enumerate(phases):
+            last = m == len(phases) - 1
+            g = cubic_phase(path, name, t, st, dur, z, end_u=e[piece + 1] if last else None,
+                            end_w=0.0 if w_zero else None)
+            segs.append(g)
+            t, st = g.t_end, g.end
+    speeds = [float(c[i]) for i in range(1, n) if lines[i] > lines[i - 1] + 1]
+    scale = float(np.linalg.norm(path.derivatives(np.array([e[lines[0]] + 0.5 * D[0]]))[1]))
+    corner_speed = None
+    if speeds:
+        k = int(np.argmin(speeds))
+        corner_speed = speeds[k] * scale
+    return segs, {"lines": n, "corners": len(speeds), "corner_speed": corner_speed}
