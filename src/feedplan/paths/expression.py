@@ -8,10 +8,12 @@ symbolic (sympy) and lambdified to numpy.
 
 The lambdified code is printed by :class:`_ArrayPrinter`, which writes out the powers
 numpy's array power would compute by a shortcut (x**2 as x*x, x**-1 as 1/x, x**0.5 as
-sqrt(x), as numpy's ``fast_scalar_power`` does): the array values are those of the
-plain numpy printer, and the same code called on a numpy float scalar (the planners'
-one-point forms, several times cheaper than on a one-element array) rounds exactly as
-the array form, where numpy's scalar power would call pow() instead.
+sqrt(x), as numpy's ``fast_scalar_power`` does) and every other power as
+``numpy.power``: the array values are those of the plain numpy printer, and the same
+code called on a numpy float scalar (the planners' one-point forms, several times
+cheaper than on a one-element array) rounds exactly as the array form, where numpy's
+scalar power would call pow() instead (numpy >= 2.4 computes an array's power by a
+vectorized loop of its own, which rounds differently).
 """
 
 from __future__ import annotations
@@ -154,7 +156,11 @@ class _ArrayPrinter(NumPyPrinter):
             if e == -1.0:
                 return f"(1.0/{base})"
             return f"{self._module_format('numpy.sqrt')}({base})"
-        return super()._print_Pow(expr, rational=rational)
+        # every other power through the ufunc: numpy >= 2.4 computes an array's power by
+        # its own vectorized loop, which rounds differently from the pow() a scalar's **
+        # calls (1 point in 20 for x**1.5); numpy.power on a scalar runs the array loop
+        return (f"{self._module_format('numpy.power')}({self._print(expr.base)}, "
+                f"{self._print(expr.exp)})")
 
 
 def _lambdify(expr: Any) -> Any:
