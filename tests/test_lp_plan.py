@@ -294,6 +294,7 @@ def test_lp_method_and_its_options(standin_core):
     ("auto", {"stations": 3.5}, "stations .*got 3.5"),
     ("auto", {"cj_max_pieces": 0}, "cj_max_pieces must be a positive whole number.*got 0"),
     ("auto", {"cj_max_pieces": 2.0}, "cj_max_pieces .*got 2.0"),
+    ("auto", {"compare": 1}, "compare must be True or False; got 1"),
     ("auto", {"budget": 1.0}, r"unknown option\(s\) \['budget'\]"),
     ("cj", {"budget": -1}, "budget must be a positive whole number of construction steps "
                          "or None; got -1"),
@@ -315,9 +316,44 @@ def test_default_method_plans_example1_exactly(standin_core):
         [0.0500, 0.1893, 0.4336, 0.9580], abs=5e-5)
     d = plan.diagnostics["spans"][0]
     assert d["construction"] == "cj" and d["cj_error"] is None
-    assert d["time_cj"] == plan.total_time < d["time_lp"]
+    # one back-off found no touch and took the latest viable point: the optimizer runs
+    # beside FP_CJ, and its plan is the slower
+    assert d["depth"] == "quick" and d["fallbacks"] == 1
+    assert d["time_cj"] == plan.total_time < d["time_lp"] and d["lp_error"] is None
     assert plan.summary()["spans"][0]["construction"] == "cj"
     assert fp.verify(plan).ok
+
+
+def test_the_optimizer_is_not_run_where_fp_cj_resolved_without_a_fallback(standin_core):
+    """Example 2 (V = 100): FP_CJ's quick depth resolves it within the default step budget
+    without a fallback, so the default method keeps its exact plan without running the
+    optimizer; compare=True runs the optimizer too (the stand-in's sine profile, scaled to
+    the limits by the certificate), which is not faster."""
+    path, limits = fp.Polynomial([[0, 10], [0, 100, -400, 300]]), fp.Limits(100, 800, 1e4)
+    plan = fp.plan(path, limits)
+    d = plan.diagnostics["spans"][0]
+    assert d["construction"] == "cj" and d["depth"] == "quick" and d["fallbacks"] == 0
+    assert d["time_cj"] == plan.total_time and d["time_lp"] is None
+    assert d["lp_error"].startswith("not run: FP_CJ's greedy construction resolved")
+    both = fp.plan(path, limits, compare=True).diagnostics["spans"][0]
+    assert both["construction"] == "cj" and both["time_cj"] == plan.total_time
+    assert both["time_lp"] >= plan.total_time
+
+
+def test_the_optimizer_runs_where_fp_cj_fell_back(standin_core, monkeypatch):
+    """Where FP_CJ's forward pass fell back on the latest viable back-off point (its
+    plan may be far from the optimum: up to 11 % on seeded random curves), the
+    optimizer runs beside it and the faster plan is kept."""
+    real = auto_module.cj_plan_span
+
+    def fell_back(*args, **kwargs):
+        segs, diag = real(*args, **kwargs)
+        return segs, {**diag, "fallbacks": 1}
+
+    monkeypatch.setattr(auto_module, "cj_plan_span", fell_back)
+    d = fp.plan(EX1, EX1_LIMITS).diagnostics["spans"][0]
+    assert d["time_lp"] is not None and d["lp_error"] is None
+    assert d["construction"] == ("cj" if d["time_cj"] <= d["time_lp"] else "lp")
 
 
 def test_default_method_takes_the_optimizer_where_fp_cj_gives_up(standin_core):
@@ -433,7 +469,7 @@ def test_certificate_meets_the_binding_limit_and_keeps_all(case):
 def test_default_method_with_the_optimizer_core_on_example1():
     """With the real optimizer: FP_CJ's exact plan still wins on Example 1, and the
     optimizer's certified plan is within 0.5 % of it (0.3691 s at its default stations)."""
-    plan = fp.plan(EX1, EX1_LIMITS)
+    plan = fp.plan(EX1, EX1_LIMITS, compare=True)
     d = plan.diagnostics["spans"][0]
     assert d["construction"] == "cj" and plan.total_time == pytest.approx(0.368088, abs=5e-7)
     assert d["time_cj"] < d["time_lp"] < 1.005 * d["time_cj"]

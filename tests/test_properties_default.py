@@ -11,7 +11,7 @@ its reason), and every plan must
 * take at least length / V,
 * take at least as long as FP_CA on the same path with V and A only (where FP_CA plans:
   the acceleration-confined optimum, the optimum of a relaxation),
-* name the construction of every span in its diagnostics ("cj" or "lp").
+* name the construction of every span in its diagnostics ("cj", "lp" or "lookahead").
 
 The default run draws a small seeded sample (seconds per plan: FP_CJ under its CPU
 budget, then the optimizer). ``FEEDPLAN_LARGE=1`` draws 2,000 problems
@@ -202,7 +202,7 @@ def check_default_plan(plan, spec, lspec) -> None:
     spans = plan.diagnostics.get("spans")
     assert spans, "no per-span diagnostics"
     for d in spans:
-        assert d.get("construction") in ("cj", "lp"), d.get("construction")
+        assert d.get("construction") in ("cj", "lp", "lookahead"), d.get("construction")
     path = build_path(spec)
     try:
         ca = feedplan.plan(path, build_limits((lspec[0], lspec[1], None), path.dim),

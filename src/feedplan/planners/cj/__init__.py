@@ -119,6 +119,12 @@ def plan_span(path: Path, limits: Limits, u_a: float, u_b: float, search: str = 
     with ``axis_vmax``, ``chord_error`` or feed caps that vary along it raises
     InvalidInputError naming the bound (:func:`._constant_feed.constant_feed_limits`).
 
+    The diagnostics hold the ``forward`` and ``backward`` trajectories, the ``depth``
+    whose plan is returned (``"straight"``, ``"quick"``, ``"landing"`` or
+    ``"thorough"``) and ``fallbacks``: how many times the quick depth's forward pass fell
+    back on the latest viable back-off point (0: the greedy construction resolved
+    without one; None after the thorough depth).
+
     ``budget`` (default None: none) bounds the construction's steps (events of a run,
     back-offs and bisection steps; one step costs about 1-5 ms of CPU on the benchmark
     suite): past it, the next step raises
@@ -153,7 +159,8 @@ def _plan_span_depths(path: Path, limits: Limits, u_a: float, u_b: float, search
     """The depths of :func:`plan_span` (quick, then landing or thorough)."""
     line = straight_span(path, u_a, u_b)
     if line is not None:
-        return _line_span(path, limits, u_a, u_b, line)
+        segs, diag = _line_span(path, limits, u_a, u_b, line)
+        return segs, {**diag, "depth": "straight", "fallbacks": 0}
     fallbacks: list[float] = []
     try:
         quick = _plan_span(path, limits, u_a, u_b, "quick", fallbacks)
@@ -161,7 +168,8 @@ def _plan_span_depths(path: Path, limits: Limits, u_a: float, u_b: float, search
         raise
     except InfeasibleError as exc:
         try:
-            return _plan_span(path, limits, u_a, u_b, "thorough")
+            segs, diag = _plan_span(path, limits, u_a, u_b, "thorough")
+            return segs, {**diag, "depth": "thorough", "fallbacks": None}
         except BudgetExceededError:
             raise
         except InfeasibleError as deep:
@@ -172,12 +180,14 @@ def _plan_span_depths(path: Path, limits: Limits, u_a: float, u_b: float, search
             where = f"{exc.step}{'' if exc.u is None else f' at u = {exc.u:.6g}'}"
             raise InfeasibleError(f"{deep} (the quick search failed first: {where})",
                                   step=deep.step, u=deep.u) from exc
+    quick[1].update(depth="quick", fallbacks=len(fallbacks))
     if not fallbacks or search == "quick":
         return quick
     try:
         landed = _plan_span(path, limits, u_a, u_b, "landing")
     except InfeasibleError:  # (also out of budget: the quick plan is checked and stands)
         return quick  # the quick plan stands; the landing depth is only a second try
+    landed[1].update(depth="landing", fallbacks=len(fallbacks))
     faster = landed[0][-1].t_end < quick[0][-1].t_end * (1 - 1e-12)
     return landed if faster else quick
 
