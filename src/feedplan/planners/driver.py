@@ -51,6 +51,8 @@ from ..paths.base import Path
 from ..paths.composite import Composite
 from ..plan import Plan, chain
 from ..tolerances import GUARD_RTOL as GUARD_RTOL  # (re-exported: it was defined here)
+from . import _symmetry as symmetry
+from ._symmetry import Symmetry
 from ._view import SpanView, remap_segment
 
 #: Below this many spans the pool's start-up costs more than it saves.
@@ -257,43 +259,70 @@ def _run_task(task: _Task) -> tuple:
     return ("ok", segs, diag)
 
 
-def _congruent_firsts(tasks: list[_Task]) -> list[int]:
-    """Per task, the index of the first task congruent to it (its own where none is):
-    spans of a composite with equal ``SpanView.congruence_key`` (the same pieces up to
-    a translation) and equal limits that lie on x alike to CONGRUENCE_RTOL
-    (``SpanView.same_layout``), as a program's repeated passes do."""
+def _congruent_firsts(tasks: list[_Task]) -> list[tuple[int, Symmetry | None]]:
+    """Per task, the index of the first task congruent to it (its own where none is)
+    and the symmetry that maps that one onto it (None: a translation, or its own).
+
+    First spans of a composite with equal ``SpanView.congruence_key`` (the same pieces
+    up to a translation) and equal limits that lie on x alike to CONGRUENCE_RTOL
+    (``SpanView.same_layout``), as a program's repeated passes do; then, among the
+    spans left, mirror images and reversals of an earlier one
+    (:mod:`._symmetry`: their derivatives equal to CONGRUENCE_RTOL)."""
     groups: dict[Any, list[tuple[int, np.ndarray]]] = {}
-    out = []
+    shapes: dict[Any, list[tuple[int, symmetry.Signature]]] = {}
+    out: list[tuple[int, Symmetry | None]] = []
     for task in tasks:
         view = task.path
-        key = view.congruence_key() if isinstance(view, SpanView) else None
-        if key is None:
-            out.append(task.index)
+        if not isinstance(view, SpanView):
+            out.append((task.index, None))
             continue
-        assert isinstance(view, SpanView)  # (only a view has a key here)
-        lay = view.layout()
-        known = groups.setdefault((key, repr(task.limits)), [])
-        match = next((i for i, other in known
-                      if SpanView.same_layout(other, lay, CONGRUENCE_RTOL)), None)
-        if match is None:
-            known.append((task.index, lay))
-            match = task.index
-        out.append(match)
+        key = view.congruence_key()
+        known: list[tuple[int, np.ndarray]] = []
+        if key is not None:
+            lay = view.layout()
+            known = groups.setdefault((key, repr(task.limits)), [])
+            match = next((i for i, other in known
+                          if SpanView.same_layout(other, lay, CONGRUENCE_RTOL)), None)
+            if match is not None:
+                out.append((match, None))
+                continue
+        sig = symmetry.signature(view, repr(task.limits))
+        seen = shapes.setdefault(sig.key, [])
+        for i, other in seen:
+            found = symmetry.match(sig, other, CONGRUENCE_RTOL)
+            if found is not None:
+                rep = tasks[i].path
+                assert isinstance(rep, SpanView)
+                out.append((i, symmetry.symmetry_between(view, rep, *found)))
+                break
+        else:  # its own: the first of its translations and of its mirror images
+            if key is not None:
+                known.append((task.index, lay))
+            seen.append((task.index, sig))
+            out.append((task.index, None))
     return out
 
 
-def _congruent_result(first: _Task, res: tuple, task: _Task) -> tuple:
+def _congruent_result(first: _Task, res: tuple, task: _Task,
+                      sym: Symmetry | None = None) -> tuple:
     """The plan of ``first`` reused on the congruent span ``task``: the same time law,
     its axis-position closed forms moved by the offset between the two spans (their
-    derivatives are the same, bit for bit), checked by the final guard on ``task``'s
-    own path. Where ``first`` failed, or the guard refuses the reused plan, ``task``
-    is planned itself."""
+    derivatives are the same, bit for bit) or, for a mirror image or reversal
+    ``sym``, mirrored and run backwards (:func:`._symmetry.apply`); checked by the
+    final guard on ``task``'s own path. Where ``first`` failed, the plan has no such
+    form, or the guard refuses the reused plan, ``task`` is planned itself."""
     if res[0] != "ok":
         return _run_task(task)
-    offset = task.path.evaluate(0.0) - first.path.evaluate(0.0)
-    segs = [g.moved(offset) for g in res[1]]
-    for g in segs:
-        g.path = task.path
+    if sym is None:
+        offset = task.path.evaluate(0.0) - first.path.evaluate(0.0)
+        segs = [g.moved(offset) for g in res[1]]
+        for g in segs:
+            g.path = task.path
+    else:
+        carried = symmetry.apply(sym, res[1], task.path)
+        if carried is None:
+            return _run_task(task)
+        segs = carried
     try:
         _guard(task.path, task.limits, segs, task.method, task.a, task.b, task.to_u)
     except InfeasibleError:
@@ -302,6 +331,8 @@ def _congruent_result(first: _Task, res: tuple, task: _Task) -> tuple:
         g.path = None
     diag = {k: v for k, v in res[2].items() if not _is_segments(v)}
     diag["congruent_to"] = first.index
+    if sym is not None:
+        diag["symmetry"] = sym.describe()
     return ("ok", segs, diag)
 
 
@@ -504,8 +535,9 @@ def plan_spans(path: Path, limits: Limits, method: str, plan_span: PlanSpan, *,
                                plan_span, options))
         else:
             tasks.append(_Task(k, path, a, b, a, b, lim, method, plan_span, options))
-    first = _congruent_firsts(tasks) if REUSE_CONGRUENT else list(range(n))
-    own = [t for t in tasks if first[t.index] == t.index]
+    first = (_congruent_firsts(tasks) if REUSE_CONGRUENT
+             else [(t.index, None) for t in tasks])
+    own = [t for t in tasks if first[t.index][0] == t.index]
     bar = _Progress(n, method_label(method), progress)
     t0 = time.monotonic()
     try:
@@ -516,9 +548,9 @@ def plan_spans(path: Path, limits: Limits, method: str, plan_span: PlanSpan, *,
         by_index = {t.index: r for t, r in zip(own, planned, strict=True)}
         results = []
         for task in tasks:
-            rep = first[task.index]
+            rep, sym = first[task.index]
             results.append(by_index[rep] if rep == task.index
-                           else _congruent_result(tasks[rep], by_index[rep], task))
+                           else _congruent_result(tasks[rep], by_index[rep], task, sym))
             if rep != task.index:
                 bar.update(1)
     finally:
