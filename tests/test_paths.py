@@ -294,6 +294,33 @@ def test_parabola_arc_length_closed_form(make):
     np.testing.assert_allclose(path.u_at_arc_length(L(U100)), U100, rtol=1e-10, atol=1e-12)
 
 
+@pytest.mark.parametrize("make", [
+    lambda: BSpline([[0, 0], [5, 1], [9, -4], [14, 6], [20, 0]], 3,
+                    weights=[1.0, 2.0, 0.5, 1.5, 1.0]),
+    lambda: Bezier([[0, 0], [10, 0], [0, 10], [10, 10]]),
+    lambda: ExpressionPath(["20*cos(2*(-pi/4+pi/2*u))*cos(-pi/4+pi/2*u)",
+                            "20*cos(2*(-pi/4+pi/2*u))*sin(-pi/4+pi/2*u)"]),
+])
+def test_u_at_arc_length_at_one_point_is_the_root_to_round_off(make, monkeypatch):
+    # reference: brentq on arc_length_at (no table, no Newton start); the inverse from
+    # the cell's Hermite start needs one evaluation of L per point, at most two
+    path = make()
+    calls = []
+    real = path._arc_length_and_speed
+    monkeypatch.setattr(path, "_arc_length_and_speed", lambda u: calls.append(1) or real(u))
+    s_all = np.random.default_rng(3).random(60) * path.length
+    for s in s_all:
+        before = len(calls)
+        u = float(path.u_at_arc_length(s))
+        assert len(calls) - before <= 2
+        ref = scipy.optimize.brentq(lambda x, s=s: float(path.arc_length_at(x)) - s, 0.0, 1.0,
+                                    xtol=1e-16, rtol=8.9e-16)
+        assert abs(u - ref) <= 1e-14
+    # (1.3-1.55 per point on these three at 128 cells per piece, 1.0 on a NURBS of ten
+    # knot spans; the linear start took about 3)
+    assert len(calls) <= 1.75 * s_all.size
+
+
 def test_arc_length_across_breakpoints():
     pts, knots = _random_spline(RNG, n=8, dim=2, degree=3)
     path = BSpline(pts, 3, knots)

@@ -45,6 +45,34 @@ _MAX_CUSP_CANDIDATES = 256
 CUSP_SLOPE_MARGIN = 4.0
 
 
+def _hermite_inverse(d: np.ndarray, width: np.ndarray, m0: np.ndarray,
+                     m1: np.ndarray) -> np.ndarray:
+    """t in [0, 1] where the cubic Hermite H(t) (H(0) = 0, H(1) = ``width``, slopes
+    ``m0`` and ``m1``) is ``d``: Newton's iteration from the linear guess, three steps,
+    clipped to [0, 1] (the start of an iteration on the true function)."""
+    with np.errstate(all="ignore"):
+        t = np.where(width > 0, d / np.where(width > 0, width, 1.0), 0.0)
+        a = m0 + m1 - 2.0 * width  # H(t) = ((a t + b) t + m0) t
+        b = 3.0 * width - 2.0 * m0 - m1
+        for _ in range(3):
+            h = ((a * t + b) * t + m0) * t - d
+            dh = (3.0 * a * t + 2.0 * b) * t + m0
+            t = np.clip(np.where(dh > 0, t - h / np.where(dh > 0, dh, 1.0), t), 0.0, 1.0)
+    return np.where(np.isfinite(t), t, 0.0)
+
+
+def _hermite_inverse_at(d: float, width: float, m0: float, m1: float) -> float:
+    """:func:`_hermite_inverse` at one point, in floats (the same operations)."""
+    t = d / width if width > 0 else 0.0
+    a, b = m0 + m1 - 2.0 * width, 3.0 * width - 2.0 * m0 - m1
+    for _ in range(3):
+        h = ((a * t + b) * t + m0) * t - d
+        dh = (3.0 * a * t + 2.0 * b) * t + m0
+        if dh > 0:
+            t = min(max(t - h / dh, 0.0), 1.0)
+    return t if t == t else 0.0
+
+
 def checked_arc_length(s: Any, length: float) -> np.ndarray:
     """``s`` as a float array, or InvalidInputError when it leaves [0, length] [mm]."""
     ss = np.asarray(s, dtype=float)
@@ -312,23 +340,59 @@ class Path(ABC):
         return (base + half * (sp[:k].reshape(nodes.shape) @ _GL_W),
                 sp[k:].reshape(np.shape(u)))
 
+    @cached_property
+    def _arc_table_speeds(self) -> tuple[np.ndarray, np.ndarray]:
+        """|r'| at the start and at the end of every cell of :attr:`_arc_table` (each
+        from inside its cell), for the start of :meth:`u_at_arc_length`'s iteration."""
+        e, _ = self._arc_table
+        with np.errstate(all="ignore"):
+            lo = np.linalg.norm(self._evaluate(e[:-1], 1, "right"), axis=1)
+            hi = np.linalg.norm(self._evaluate(e[1:], 1, "left"), axis=1)
+        return lo, hi
+
     def u_at_arc_length(self, s: Any) -> np.ndarray:
-        """Inverse of :meth:`arc_length_at`: the u where L(u) = s (vectorized)."""
+        """Inverse of :meth:`arc_length_at`: the u where L(u) = s (vectorized).
+
+        In the table's cell of s, Newton's iteration on L(u) - s from the inverse of the
+        cell's cubic Hermite interpolant of L (its ends' lengths and speeds, within about
+        1e-9 of the cell's width); each value stops on its own, where its step was below
+        1e-15 of u or so small that the next one would be, so it does not depend on the
+        others: one or two evaluations of L where the linear start took three or four."""
         e, cum = self._arc_table
+        sp_lo, sp_hi = self._arc_table_speeds
         ss = np.clip(checked_arc_length(s, cum[-1]), 0.0, cum[-1])
-        i = np.clip(np.searchsorted(cum, ss, side="right") - 1, 0, len(e) - 2)
+        shape, flat = ss.shape, ss.ravel()
+        i = np.clip(np.searchsorted(cum, flat, side="right") - 1, 0, len(e) - 2)
         lo, hi = e[i], e[i + 1]
-        u = lo + (hi - lo) * np.where(cum[i + 1] > cum[i], (ss - cum[i]) / (cum[i + 1] - cum[i]), 0)
+        if flat.size == 1:  # (the planners' one-point states: the same start, in floats)
+            k, w = int(i[0]), float(hi[0] - lo[0])
+            t = _hermite_inverse_at(float(flat[0] - cum[k]), float(cum[k + 1] - cum[k]),
+                                    float(sp_lo[k]) * w, float(sp_hi[k]) * w)
+            u = np.array([float(lo[0]) + w * t])
+        else:
+            u = lo + (hi - lo) * _hermite_inverse(flat - cum[i], cum[i + 1] - cum[i],
+                                                  sp_lo[i] * (hi - lo), sp_hi[i] * (hi - lo))
+        # Newton's error after a step is about (|r'|' / 2|r'|) step^2: bounded by kappa,
+        # ten times the cell's mean relative change of speed, and 100 / width
+        with np.errstate(all="ignore"):
+            kappa = (10.0 * np.abs(sp_hi[i] - sp_lo[i]) / np.minimum(sp_lo[i], sp_hi[i])
+                     + 100.0) / (hi - lo)
+        todo = np.arange(flat.size)
         for _ in range(30):  # safeguarded Newton inside the cell
-            length, sp = self._arc_length_and_speed(u)
-            f = length - ss
+            length, sp = self._arc_length_and_speed(u[todo])
+            f = length - flat[todo]
             step = np.where(sp > 0, f / np.where(sp > 0, sp, 1.0), 0.0)
-            u_new = np.clip(u - step, lo, hi)
-            if np.all(np.abs(u_new - u) <= 1e-15 * np.maximum(1.0, np.abs(u))):
-                u = u_new
+            u_new = np.clip(u[todo] - step, lo[todo], hi[todo])
+            tol = 1e-15 * np.maximum(1.0, np.abs(u[todo]))
+            # done: the step was below round-off, or so small that the next one would be
+            # (and inside the cell)
+            done = (np.abs(u_new - u[todo]) <= tol) | (
+                (kappa[todo] * step * step <= tol) & (u_new == u[todo] - step))
+            u[todo] = u_new
+            todo = todo[~done]
+            if not todo.size:
                 break
-            u = u_new
-        return u
+        return u.reshape(shape)
 
     # ------------------------------------------------------------------ checks
     def _check_regular(self, name: str | None = None) -> None:
