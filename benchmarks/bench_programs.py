@@ -8,14 +8,15 @@ the composite, stops, read time, the CPU time of planning with ``method="ca"``
 spans and how many of them reused the plan of a congruent one (the same pieces moved,
 as repeated passes are), the program's cycle time by parts (``feedplan.cycle_time``:
 machining on the feed moves, rapid on the G0 moves, G4 dwell), the ratio plan CPU
-time / machining time, and whether ``feedplan.verify`` passes. Failures are listed
+time / machining time (``--repeats N``: the median of N plans, their range in
+brackets), and whether ``feedplan.verify`` passes. Failures are listed
 under the table with their whole message. Each program is read as its G61 / G64 P Q
 words say; a program with cutter compensation is refused by default and then read
 uncompensated (``cutter_compensation="ignore"``), which the table marks. Limits:
 V = 100 mm/s, A = 1000 mm/s^2, J = 2e4 mm/s^3.
 
     .venv/bin/python benchmarks/bench_programs.py [--root DIR] [--dirs linuxcnc]
-        [--workers 1] [--only NAME] [--method auto] [--time-limit S]
+        [--workers 1] [--only NAME] [--method auto] [--time-limit S] [--repeats 3]
 """
 
 from __future__ import annotations
@@ -25,6 +26,8 @@ import os
 import re
 import time
 from pathlib import Path
+
+import numpy as np
 
 import feedplan
 from feedplan.errors import InfeasibleError, InvalidInputError, TimeLimitError
@@ -77,6 +80,9 @@ def main() -> None:
                     help="wall-clock limit of each program's planning [s] (default none)")
     ap.add_argument("--only", default=None,
                     help="comma-separated substrings of the program names to run")
+    ap.add_argument("--repeats", type=int, default=1,
+                    help="plans per program; the table gives the median CPU time and "
+                         "its range (default 1)")
     args = ap.parse_args()
     root = Path(args.root)
     files = sorted(p for sub in args.dirs.split(",") for p in (root / sub).glob("*")
@@ -141,21 +147,25 @@ def planned(prog: feedplan.GcodeProgram, workers: int = 1,
 def run(name: str, row: str, prog: feedplan.GcodeProgram, limits: feedplan.Limits,
         args: argparse.Namespace, messages: list[str]) -> bool:
     """Plan, verify and print one table row; True when planning failed."""
-    c0 = cpu_time()
-    try:
-        plan = feedplan.plan_program(prog, limits, args.method, workers=args.workers,
-                                     progress=False, time_limit=args.time_limit)
-    except (InfeasibleError, InvalidInputError, TimeLimitError) as exc:
-        print(f"{row} | failed after {cpu_time() - c0:.1f} s CPU (below) |{' |' * 6}",
-              flush=True)
-        messages.append(f"{name}: {type(exc).__name__}: {exc}")
-        return True
-    t_plan = cpu_time() - c0
+    times = []
+    for _ in range(max(1, args.repeats)):
+        c0 = cpu_time()
+        try:
+            plan = feedplan.plan_program(prog, limits, args.method, workers=args.workers,
+                                         progress=False, time_limit=args.time_limit)
+        except (InfeasibleError, InvalidInputError, TimeLimitError) as exc:
+            print(f"{row} | failed after {cpu_time() - c0:.1f} s CPU (below) |{' |' * 6}",
+                  flush=True)
+            messages.append(f"{name}: {type(exc).__name__}: {exc}")
+            return True
+        times.append(cpu_time() - c0)
+    t_plan = float(np.median(times))
+    spread = f" ({min(times):.1f}-{max(times):.1f})" if len(times) > 1 else ""
     check = feedplan.verify(plan)
     c = feedplan.cycle_time(plan)
     spans = plan.diagnostics["spans"]
     reused = sum("congruent_to" in d for d in spans)
-    print(f"{row} {len(spans):,} ({reused:,}) | {t_plan:.1f} | {c.machining:.3f} | "
+    print(f"{row} {len(spans):,} ({reused:,}) | {t_plan:.1f}{spread} | {c.machining:.3f} | "
           f"{c.rapid:.3f} | {c.dwell:g} | {c.total:.3f} | {t_plan / c.machining:.3f} | "
           f"{'ok' if check.ok else 'FAILED'} |", flush=True)
     if not check.ok:
