@@ -9,7 +9,9 @@ spans and how many of them reused the plan of a congruent one (the same pieces m
 as repeated passes are), the program's cycle time by parts (``feedplan.cycle_time``:
 machining on the feed moves, rapid on the G0 moves, G4 dwell), the ratio plan CPU
 time / machining time (``--repeats N``: the median of N plans, their range in
-brackets), and whether ``feedplan.verify`` passes. Failures are listed
+brackets), whether ``feedplan.verify`` passes, and the median CPU time of a reference
+workload run just before each plan (the paper's Example 1, default method): the host's
+speed at the time, against which plan CPU times of different runs compare. Failures are listed
 under the table with their whole message. Each program is read as its G61 / G64 P Q
 words say; a program with cutter compensation is refused by default and then read
 uncompensated (``cutter_compensation="ignore"``), which the table marks. Limits:
@@ -97,8 +99,8 @@ def main() -> None:
           f"workers {args.workers}\n")
     print("| program | generator | blocks | pieces | stops | read [s] | spans (reused) "
           "| plan CPU [s] | machining [s] | rapid [s] | dwell [s] | cycle [s] "
-          "| plan / machining | verify |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+          "| plan / machining | verify | reference [s] |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     failed: list[Path] = []
     messages: list[str] = []
     for path in files:
@@ -108,7 +110,7 @@ def main() -> None:
         try:
             prog, note = read(path)
         except InvalidInputError as exc:
-            print(f"| {name} | {generator(path, text)} | | | | read failed | | |{' |' * 6}")
+            print(f"| {name} | {generator(path, text)} | | | | read failed | | |{' |' * 7}")
             messages.append(f"{name}: read: {exc}")
             continue
         name += note
@@ -144,17 +146,31 @@ def planned(prog: feedplan.GcodeProgram, workers: int = 1,
     return plan, cpu_time() - c0
 
 
+#: the reference workload of the last column: the paper's Example 1 planned by the
+#: default method (FP_CJ's exact plan and the optimizer's beside it)
+REFERENCE = (feedplan.Polynomial([[0, 10], [0, 0, 10]]), feedplan.Limits(80, 800, 1e4))
+
+
+def reference_time() -> float:
+    """CPU time [s] of the reference workload: the host's speed at the moment (the
+    same plan's CPU time has varied threefold within minutes on these machines)."""
+    c0 = cpu_time()
+    feedplan.plan(*REFERENCE, workers=1, progress=False)
+    return cpu_time() - c0
+
+
 def run(name: str, row: str, prog: feedplan.GcodeProgram, limits: feedplan.Limits,
         args: argparse.Namespace, messages: list[str]) -> bool:
     """Plan, verify and print one table row; True when planning failed."""
-    times = []
+    times, refs = [], []
     for _ in range(max(1, args.repeats)):
+        refs.append(reference_time())
         c0 = cpu_time()
         try:
             plan = feedplan.plan_program(prog, limits, args.method, workers=args.workers,
                                          progress=False, time_limit=args.time_limit)
         except (InfeasibleError, InvalidInputError, TimeLimitError) as exc:
-            print(f"{row} | failed after {cpu_time() - c0:.1f} s CPU (below) |{' |' * 6}",
+            print(f"{row} | failed after {cpu_time() - c0:.1f} s CPU (below) |{' |' * 7}",
                   flush=True)
             messages.append(f"{name}: {type(exc).__name__}: {exc}")
             return True
@@ -167,7 +183,7 @@ def run(name: str, row: str, prog: feedplan.GcodeProgram, limits: feedplan.Limit
     reused = sum("congruent_to" in d for d in spans)
     print(f"{row} {len(spans):,} ({reused:,}) | {t_plan:.1f}{spread} | {c.machining:.3f} | "
           f"{c.rapid:.3f} | {c.dwell:g} | {c.total:.3f} | {t_plan / c.machining:.3f} | "
-          f"{'ok' if check.ok else 'FAILED'} |", flush=True)
+          f"{'ok' if check.ok else 'FAILED'} | {float(np.median(refs)):.2f} |", flush=True)
     if not check.ok:
         messages.append(f"{name}: verify: " + "; ".join(check.failures))
     return False
