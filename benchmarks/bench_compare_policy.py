@@ -27,7 +27,7 @@ from hypothesis import HealthCheck, Phase, given, settings
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))
 
-from bench_programs import LIMITS  # noqa: E402
+from bench_programs import LIMITS, read  # noqa: E402
 
 import feedplan as fp  # noqa: E402
 from feedplan.errors import InfeasibleError  # noqa: E402
@@ -82,7 +82,7 @@ def random_curves(n: int, ratios: dict) -> None:
 def programs(ratios: dict) -> None:
     for file in PROGRAMS:
         t0 = time.process_time()
-        plan = fp.plan_program(fp.read_gcode(file), LIMITS, workers=1, progress=False,
+        plan = fp.plan_program(read(file)[0], LIMITS, workers=1, progress=False,
                                compare=True)
         _record(plan, ratios, file.name)
         print(f"{file.name}: {time.process_time() - t0:.1f} s CPU", flush=True)

@@ -11,10 +11,11 @@ On a straight span FP_CJ writes the classical seven-phase S-curve in closed form
 time-optimal profile; the optimizer is not run there (``time_lp`` None). Nor is it
 where FP_CJ's quick depth resolved the span without falling back on a back-off point
 (the greedy construction of the paper, exact; ``compare=True`` runs the optimizer
-there too): on 110 seeded random curves of the property suite so planned the optimizer
-was never faster (its time at most 0.99998 of FP_CJ's), nor on the 68 such spans of
-the LinuxCNC programs butterfly, leto and the helical thread milling (0.9926-0.9979),
-while on 18 curves where FP_CJ had fallen back it was faster by up to 11 %.
+there too). Measured by ``benchmarks/bench_compare_policy.py`` (110 problems of the
+property suite and the curved spans of butterfly, leto and the helical thread milling,
+all with ``compare=True``): on the 136 spans FP_CJ resolved without a fallback the
+optimizer was never faster (its time 1.00005-1.0125 of FP_CJ's); on 2 of the 7 where
+FP_CJ had fallen back it was, by up to 19 %.
 
 FP_CJ is the paper's construction on one parametric curve. On a span that is a chain
 of several pieces of a composite (a G64 chain of lines, arcs and blends, where the axis
@@ -215,6 +216,8 @@ def plan_span(path: Path, limits: Limits, u_a: float, u_b: float,
                 time_lp=t_lp,
                 cj_error=cj_error, lp_error=lp_error, lookahead_error=la_error,
                 lp_lambda=None if lp_res is None else lp_res[1].get("lambda"))
+    if cj_res is not None:  # (also where the optimizer's plan was kept)
+        diag.update(depth=cj_res[1].get("depth"), fallbacks=cj_res[1].get("fallbacks"))
     return segs, diag
 
 
