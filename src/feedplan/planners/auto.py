@@ -27,8 +27,9 @@ optimizer fails on a chain: on pcb2gcode's program it had been, on 52 chains of 
 pieces, and resolved none (85 s of the program's 394 s of planning); the driver splits
 such a chain at a joint instead and plans its parts.
 
-On a chain of lines whose corners are blends, arcs or helices, with lines at both
-ends (pcb2gcode's traces, most G64 chains of CAM programs), the corner look-ahead
+On a chain of lines whose corners are quintic blends, with lines at both ends
+(pcb2gcode's traces, most G64 chains of CAM programs; not a chain with an arc or a
+helix, :data:`.lookahead.BLEND_DEGREE`), the corner look-ahead
 (:mod:`.lookahead`: S-curves on the lines, a constant speed through each corner) plans
 first, in closed form; where its plan passes the final guard neither FP_CJ nor the
 optimizer runs (``lookahead=False``: the optimizer plans such chains too). On
