@@ -341,14 +341,17 @@ class Path(ABC):
                 sp[k:].reshape(np.shape(u)))
 
     @cached_property
-    def _arc_table_speeds(self) -> tuple[np.ndarray, np.ndarray]:
-        """|r'| at the start and at the end of every cell of :attr:`_arc_table` (each
-        from inside its cell), for the start of :meth:`u_at_arc_length`'s iteration."""
+    def _arc_table_speeds(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Per cell of :attr:`_arc_table`: |r'| at its start and at its end (each from
+        inside the cell), for the start of :meth:`u_at_arc_length`'s iteration, and
+        kappa, the bound of its Newton error after a step (about (|r'|' / 2|r'|) step^2):
+        ten times the cell's mean relative change of speed, and 100 / width."""
         e, _ = self._arc_table
         with np.errstate(all="ignore"):
             lo = np.linalg.norm(self._evaluate(e[:-1], 1, "right"), axis=1)
             hi = np.linalg.norm(self._evaluate(e[1:], 1, "left"), axis=1)
-        return lo, hi
+            kappa = (10.0 * np.abs(hi - lo) / np.minimum(lo, hi) + 100.0) / np.diff(e)
+        return lo, hi, kappa
 
     def u_at_arc_length(self, s: Any) -> np.ndarray:
         """Inverse of :meth:`arc_length_at`: the u where L(u) = s (vectorized).
@@ -359,7 +362,7 @@ class Path(ABC):
         1e-15 of u or so small that the next one would be, so it does not depend on the
         others: one or two evaluations of L where the linear start took three or four."""
         e, cum = self._arc_table
-        sp_lo, sp_hi = self._arc_table_speeds
+        sp_lo, sp_hi, kappa_cell = self._arc_table_speeds
         ss = np.clip(checked_arc_length(s, cum[-1]), 0.0, cum[-1])
         shape, flat = ss.shape, ss.ravel()
         i = np.clip(np.searchsorted(cum, flat, side="right") - 1, 0, len(e) - 2)
@@ -372,11 +375,7 @@ class Path(ABC):
         else:
             u = lo + (hi - lo) * _hermite_inverse(flat - cum[i], cum[i + 1] - cum[i],
                                                   sp_lo[i] * (hi - lo), sp_hi[i] * (hi - lo))
-        # Newton's error after a step is about (|r'|' / 2|r'|) step^2: bounded by kappa,
-        # ten times the cell's mean relative change of speed, and 100 / width
-        with np.errstate(all="ignore"):
-            kappa = (10.0 * np.abs(sp_hi[i] - sp_lo[i]) / np.minimum(sp_lo[i], sp_hi[i])
-                     + 100.0) / (hi - lo)
+        kappa = kappa_cell[i]  # (Newton's error after a step is below kappa step^2)
         todo = np.arange(flat.size)
         for _ in range(30):  # safeguarded Newton inside the cell
             length, sp = self._arc_length_and_speed(u[todo])
