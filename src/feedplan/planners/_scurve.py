@@ -10,32 +10,39 @@ the same profile (every VLS is a plane there); this module writes it in closed f
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from ..paths.primitives import Line
 from ._view import SpanView
 
 
+def ramp_durations(dv: float, a: float, j: float) -> tuple[float, float]:
+    """(t_j, t_a): the jerk phases' and the constant-acceleration phase's durations [s]
+    of the ramp that changes the speed by ``dv`` >= 0 from and to zero acceleration
+    under |acceleration| <= a (inf allowed) and |jerk| <= j (t_a = 0 where a is not
+    reached)."""
+    if dv * j >= a * a:
+        return a / j, dv / a - a / j
+    return math.sqrt(dv / j), 0.0
+
+
 def scurve_phases(D: float, v: float, a: float, j: float) -> list[tuple[int, str, float]]:
     """(sign, kind, duration) of each nonempty phase: kind "J" (u-dddot = sign j),
     "A" (u-ddot = sign a) or "V" (u-dot = v); distance D, bounds v, a, j (inf allowed
     for v and a, j finite)."""
-    # the acceleration half reaching peak u-dot vp: jerk phases of t_j, constant
-    # acceleration for t_a; it covers vp (2 t_j + t_a) / 2
-    def half(vp: float) -> tuple[float, float]:
-        if vp * j >= a * a:
-            return a / j, vp / a - a / j
-        return float(np.sqrt(vp / j)), 0.0
-
+    # the acceleration half reaching peak u-dot vp (ramp_durations from 0 to vp) covers
+    # vp (2 t_j + t_a) / 2
     if np.isfinite(v):
-        t_j, t_a = half(v)
+        t_j, t_a = ramp_durations(v, a, j)
         if v * (2 * t_j + t_a) <= D:  # the feed bound is reached: cruise between halves
             return _phases(t_j, t_a, (D - v * (2 * t_j + t_a)) / v)
     # the two halves meet at the peak u-dot vp
     vp = (D * D * j / 4) ** (1 / 3)
     if vp * j >= a * a:  # the acceleration bound is reached on the way
         vp = 0.5 * a * (-a / j + np.sqrt((a / j) ** 2 + 4 * D / a))
-    return _phases(*half(vp), 0.0)
+    return _phases(*ramp_durations(vp, a, j), 0.0)
 
 
 def _phases(t_j: float, t_a: float, t_v: float) -> list[tuple[int, str, float]]:

@@ -50,6 +50,7 @@ from ..paths.polynomial import Bezier
 from ..paths.primitives import Line
 from ..speed_caps import path_sd2_cap
 from ._cubic_law import cubic_phase
+from ._scurve import ramp_durations
 from ._view import SpanView
 
 #: samples per curved piece of the corner speed's first pass, and of each zoom
@@ -153,12 +154,8 @@ def _ramp_phases(v_from: float, v_to: float, a: float, j: float
     up = v_to > v_from
     sj = j if up else -j
     name = ("J+", "J-") if up else ("J-", "J+")
-    if dv * j >= a * a:
-        t_j, t_a = a / j, dv / a - a / j
-        phases = [(name[0], sj, t_j), ("A+" if up else "A-", 0.0, t_a), (name[1], -sj, t_j)]
-    else:
-        t_j = math.sqrt(dv / j)
-        phases = [(name[0], sj, t_j), (name[1], -sj, t_j)]
+    t_j, t_a = ramp_durations(dv, a, j)
+    phases = [(name[0], sj, t_j), ("A+" if up else "A-", 0.0, t_a), (name[1], -sj, t_j)]
     kept = [p for p in phases if p[2] > 0.0]
     return [(*p, m == len(kept) - 1) for m, p in enumerate(kept)]
 
@@ -258,12 +255,9 @@ def plan_span(path: Path, limits: Limits, u_a: float = 0.0, u_b: float = 1.0
     n = len(lines)
     # node i: between line i - 1 and line i (0 and n: rest at the span's ends)
     cap = np.zeros(n + 1)
-    run_caps: list[float] = []
     for i in range(1, n):
         run = range(lines[i - 1] + 1, lines[i])
         c = min([v[i - 1], v[i], *(piece_cap[k] for k in run)])
-        if len(run):
-            run_caps.append(c)
         if not c > 0.0:
             raise InfeasibleError(f"look-ahead: no positive speed through the corner at "
                                   f"x = {e[lines[i]]:.9g}", step="look-ahead", u=e[lines[i]])
@@ -304,8 +298,5 @@ def plan_span(path: Path, limits: Limits, u_a: float = 0.0, u_b: float = 1.0
             t, st = g.t_end, g.end
     speeds = [float(c[i]) for i in range(1, n) if lines[i] > lines[i - 1] + 1]
     scale = float(np.linalg.norm(path.derivatives(np.array([e[lines[0]] + 0.5 * D[0]]))[1]))
-    corner_speed = None
-    if speeds:
-        k = int(np.argmin(speeds))
-        corner_speed = speeds[k] * scale
+    corner_speed = min(speeds) * scale if speeds else None
     return segs, {"lines": n, "corners": len(speeds), "corner_speed": corner_speed}
