@@ -147,3 +147,27 @@ def test_newton_two_cycle_of_a_blurred_function_ends_by_bisection():
     y = solve_scalar(g, lambda x: 1 + 30 * (x - r) ** 2, 0.0, 0.0, 1.0, maxiter=100)
     assert abs(y - r) <= 2 * c
     assert calls["scalar"] <= 20
+
+
+@pytest.mark.parametrize("name", list(FUNCTIONS))
+def test_settled_brentq_stops_within_its_function_tolerance(name):
+    """The back-off searches' brentq with an |f| stop (``_brentq_settled``): the root it
+    returns has |f| <= ftol, or is brentq's own root where no iterate settles first,
+    and it never evaluates f more often than scipy's brentq on the same bracket."""
+    from feedplan.planners.cj.numerics import _brentq_settled
+
+    f = FUNCTIONS[name][0]
+    target = 0.5 * (f(0.0) + f(1.0))
+    for ftol in (1e-3, 1e-8, 1e-13, 0.0):
+        calls = {"settled": 0, "plain": 0}
+
+        def g(u, key, calls=calls):
+            calls[key] += 1
+            return float(f(u)) - target
+
+        x = _brentq_settled(lambda u: g(u, "settled"), 0.0, 1.0, 1e-15, ftol)
+        ref = optimize.brentq(lambda u: g(u, "plain"), 0.0, 1.0, xtol=1e-15)
+        assert abs(float(f(x)) - target) <= max(ftol, 1e-14 * max(1.0, abs(target)))
+        assert calls["settled"] <= calls["plain"]
+        if ftol == 0.0:
+            assert x == pytest.approx(ref, abs=2e-15)

@@ -45,6 +45,34 @@ def _brentq(f, a: float, b: float, xtol: float) -> float:
     return float(root)
 
 
+class _Settled(Exception):
+    """An iterate of :func:`_brentq_settled` where the function is within its tolerance."""
+
+    def __init__(self, x: float):
+        super().__init__(x)
+        self.x = x
+
+
+def _brentq_settled(f, a: float, b: float, xtol: float, ftol: float) -> float:
+    """:func:`_brentq` that stops at the first iterate x with |f(x)| <= ``ftol``.
+
+    For the back-off searches, whose every evaluation is a whole trial run: their
+    functions are normalized margins, round-off noisy at about 1e-15, and Brent's last
+    two or three steps at xtol ~ 1e-16 refine that noise (a touch is accepted within
+    TOUCH_TOL = 1e-6, the final check allows 1e-7 over a bound); ``ftol`` stops there."""
+
+    def g(x: float) -> float:
+        v = f(x)
+        if abs(v) <= ftol:
+            raise _Settled(x)
+        return v
+
+    try:
+        return _brentq(g, a, b, xtol)
+    except _Settled as hit:
+        return float(hit.x)
+
+
 def _minimize(f, lo: float, hi: float, xatol: float):
     """scipy's bounded minimize_scalar on [lo, hi]. The margins minimized here are +inf
     where their limit does not apply (an axis at x_k' = 0, no backward run over u);

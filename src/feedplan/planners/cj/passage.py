@@ -13,8 +13,9 @@ from ...errors import BudgetExceededError, InfeasibleError
 from .._phase import Control, SpanModel
 from .controls import _control_of
 from .events import scan
-from .numerics import _brentq, _poly_roots
+from .numerics import _brentq_settled, _poly_roots
 from .runs import Outcome, run
+from .tolerances import SETTLED_TOL
 from .touch import _Undefined
 from .trajectory import LandingSet, _state_on, _truncate
 
@@ -103,8 +104,9 @@ def _vsc1_passage_onto(model: SpanModel, traj: list[Segment], t_anchor: float, o
             if not vals[i - 1] > 0 > vals[i]:
                 continue
             try:
-                t_star = _brentq(lambda t, pick=pick: k_arc(t, pick)[0], float(ts[i - 1]),
-                                 float(ts[i]), xtol=4e-16 * max(1.0, ts[i]))
+                t_star = _brentq_settled(lambda t, pick=pick: k_arc(t, pick)[0],
+                                         float(ts[i - 1]), float(ts[i]),
+                                         4e-16 * max(1.0, ts[i]), SETTLED_TOL)
                 got = k_arc(t_star, pick)
             except BudgetExceededError:
                 raise

@@ -10,6 +10,9 @@ GRID = 49
 CROSS_TOL = 1e-11
 #: normalized margin below which a limit counts as touched (the back-off point Q)
 TOUCH_TOL = 1e-6
+#: |normalized margin| at which a back-off search's root is settled: 1e-7 of TOUCH_TOL,
+#: about 100 x the round-off of the margins (:func:`.numerics._brentq_settled`)
+SETTLED_TOL = 1e-13
 #: a local minimum of a tracked margin above this is not a candidate touch
 TRACK_SKIP = 0.05
 #: normalized margin at the start of a run below which the run starts on that limit

@@ -12,9 +12,9 @@ from ...arcs import AxisMotionArc, Segment
 from .._phase import SpanModel
 from .controls import _control_of, build_arc
 from .margins import CSJ_LABEL, VSC2_LABEL, _margins, _on_break
-from .numerics import _brentq
+from .numerics import _brentq, _brentq_settled
 from .runs import Outcome, run
-from .tolerances import TOUCH_TOL
+from .tolerances import SETTLED_TOL, TOUCH_TOL
 from .trajectory import Branch, _arc_state, _truncate, cut
 
 
@@ -24,7 +24,7 @@ class _Undefined(Exception):
 
 def _polish_touch(model, traj, barrier, labels, phi, memo, lo: float, hi: float):
     """brentq on phi in the bracket [lo, hi], then the checks of :func:`_accept_touch`."""
-    t_star = _brentq(phi, lo, hi, xtol=4e-16 * max(1.0, hi))
+    t_star = _brentq_settled(phi, lo, hi, 4e-16 * max(1.0, hi), SETTLED_TOL)
     if t_star not in memo:
         phi(t_star)
     return _accept_touch(model, traj, barrier, labels, t_star, *memo[t_star])
