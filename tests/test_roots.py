@@ -94,6 +94,22 @@ def test_array_solver_is_the_scalar_iteration_element_by_element(maxiter):
     assert got.tolist() == one
 
 
+@pytest.mark.parametrize("maxiter", [1, 3, 5, 8, 100])
+def test_known_end_values_and_the_float_finish_change_no_bit(maxiter):
+    """``f_ends`` (f at a common bracket's ends, known to the caller) and ``scalar``
+    (the last one or two open elements finish in floats) are the same iteration: every
+    root equal to the last bit to the plain array solve, also out of iterations, on
+    targets that converge from 1 to 30 steps (near a flat point and a triple root)."""
+    cases = dict(FUNCTIONS, triple=(lambda x: -((1.0 - x) ** 3), lambda x: 3 * (1.0 - x) ** 2))
+    for name, (f, df) in cases.items():
+        target = np.r_[np.linspace(f(0.0), f(1.0), 25), f(0.4) + 1e-12, f(0.4) - 3e-13,
+                       f(1.0 - 1e-4)]
+        plain = solve_monotone(f, df, target, 0.0, 1.0, maxiter=maxiter)
+        quick = solve_monotone(f, df, target, 0.0, 1.0, maxiter=maxiter,
+                               f_ends=(f(0.0), f(1.0)), scalar=(f, df))
+        assert quick.tolist() == plain.tolist(), name
+
+
 def test_planner_polynomial_roots_are_numpys():
     """The planner's real roots of its stall and stop polynomials (``_poly_roots``, the
     companion matrix built in floats) against np.roots of the same coefficients, with

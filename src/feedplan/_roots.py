@@ -17,6 +17,8 @@ def solve_monotone(
     *,
     xtol: float = 1e-15,
     maxiter: int = 100,
+    f_ends: tuple[float, float] | None = None,
+    scalar: tuple[Callable[[float], float], Callable[[float], float]] | None = None,
 ) -> np.ndarray:
     """Solve f(x) = target for x in [lo, hi], elementwise, f monotone on each bracket.
 
@@ -30,6 +32,9 @@ def solve_monotone(
         Vectorized function and derivative.
     target, lo, hi : ndarray, shape (n,)
         Right-hand sides and brackets (lo <= hi); a float bracket end is broadcast.
+    f_ends : (float, float), optional
+        f(lo) and f(hi) where ``lo`` and ``hi`` are floats (the same bracket for every
+        element), known to the caller: f is then not evaluated at the ends.
     """
     target = np.atleast_1d(np.asarray(target, dtype=float))
     if target.size == 1:
@@ -37,8 +42,12 @@ def solve_monotone(
                                        float(np.ravel(hi)[0]), xtol, maxiter)])
     lo = np.broadcast_to(np.asarray(lo, dtype=float), target.shape)
     hi = np.broadcast_to(np.asarray(hi, dtype=float), target.shape)
-    flo = f(lo) - target
-    fhi = f(hi) - target
+    if f_ends is None:
+        flo = f(lo) - target
+        fhi = f(hi) - target
+    else:
+        flo = f_ends[0] - target
+        fhi = f_ends[1] - target
     increasing, x = first_iterate(flo, fhi, lo, hi)
     # the open elements are worked on compacted (xi, loi, ...; idx their places in x,
     # None while every element is open): converged ones leave when they converge
@@ -53,9 +62,17 @@ def solve_monotone(
     # tolerance xtol * max(1, |x|) is xtol itself
     unit = bool(np.all(np.abs(lo) <= 1.0) and np.all(np.abs(hi) <= 1.0))
     with np.errstate(divide="ignore", invalid="ignore"):
-        for _ in range(maxiter):
+        for it in range(maxiter):
             if xi.size == 0:
                 break
+            if scalar is not None and xi.size <= 2:
+                if idx is None:
+                    idx = np.arange(x.size)
+                for i in range(xi.size):
+                    x[idx[i]] = _scalar_iterations(*scalar, float(ti[i]), float(xi[i]),
+                                                   float(loi[i]), float(hii[i]), bool(inc[i]),
+                                                   xtol, maxiter - it)
+                return x
             tol = xtol if unit else xtol * np.maximum(1.0, np.abs(xi))
             xn, loi, hii, done = newton_step(xi, f(xi) - ti, df(xi), loi, hii, inc, tol)
             if done.any():
@@ -127,16 +144,32 @@ def _solve_scalar(f, df, target: float, lo: float, hi: float, xtol: float, maxit
 
 
 def solve_scalar(g: Callable[[float], float], dg: Callable[[float], float], target: float,
-                 lo: float, hi: float, *, xtol: float = 1e-15, maxiter: int = 100) -> float:
+                 lo: float, hi: float, *, xtol: float = 1e-15, maxiter: int = 100,
+                 g_ends: tuple[float, float] | None = None) -> float:
     """Solve g(x) = target for x in [lo, hi], g monotone there, with float callables:
-    the safeguarded Newton iteration of :func:`solve_monotone` for one element."""
-    flo, fhi = g(lo) - target, g(hi) - target
+    the safeguarded Newton iteration of :func:`solve_monotone` for one element
+    (``g_ends`` as its ``f_ends``)."""
+    if g_ends is None:
+        flo, fhi = g(lo) - target, g(hi) - target
+    else:
+        flo, fhi = g_ends[0] - target, g_ends[1] - target
     if flo == 0:
         return lo
     if fhi == 0:
         return hi
     inc = fhi > flo
-    x = lo + (hi - lo) * min(max(-flo / (fhi - flo), 0.0), 1.0) if fhi != flo else 0.5 * (lo + hi)
+    if fhi != flo:
+        x = lo + (hi - lo) * min(max(-flo / (fhi - flo), 0.0), 1.0)
+    else:
+        x = 0.5 * (lo + hi)
+    return _scalar_iterations(g, dg, target, x, lo, hi, inc, xtol, maxiter)
+
+
+def _scalar_iterations(g: Callable[[float], float], dg: Callable[[float], float],
+                       target: float, x: float, lo: float, hi: float, inc: bool,
+                       xtol: float, maxiter: int) -> float:
+    """The iterations of :func:`solve_scalar` from the iterate x in the bracket [lo, hi]
+    (``inc``: g increases), the steps of :func:`newton_step` in floats."""
     for _ in range(maxiter):
         fx = g(x) - target
         if fx == 0:

@@ -304,21 +304,35 @@ class AxisMotionArc(Segment):
         return out
 
     def _u_of_x(self, x: np.ndarray) -> np.ndarray:
+        """u on the arc where the control axis is at ``x``: x_k(u) = x solved by the
+        safeguarded Newton iteration on [u_start, u_end], with the axis positions at the
+        bracket's ends computed once per arc; the last one or two points of an array
+        still open finish the iteration in floats (the path's one-point forms, the same
+        roundings: near a turn of the axis they converge slowly, and an array step for
+        them costs ten float steps)."""
         k = self.axis
+        lo, hi, f_lo, f_hi = self._inverse_bracket()
+        ev1 = self.path._evaluate_axis
+        g = (lambda u: ev1(u, 0, "right", k), lambda u: ev1(u, 1, "right", k))
         if x.size == 1:  # the root solves' case, in floats (the same iteration)
-            ev1 = self.path._evaluate_axis
-            return np.array([solve_scalar(lambda u: ev1(u, 0, "right", k),
-                                          lambda u: ev1(u, 1, "right", k), float(x.ravel()[0]),
-                                          min(self.u_start, self.u_end),
-                                          max(self.u_start, self.u_end))])
-        lo = np.full(x.shape, min(self.u_start, self.u_end))
-        hi = np.full(x.shape, max(self.u_start, self.u_end))
+            return np.array([solve_scalar(*g, float(x.ravel()[0]), lo, hi,
+                                          g_ends=(f_lo, f_hi))])
         ev = self.path._evaluate_axes  # inputs are already clipped to the segment's u-range
         return solve_monotone(
             lambda u: ev(u, 0, "right", k),
             lambda u: ev(u, 1, "right", k),
-            x, lo, hi,
+            x, lo, hi, f_ends=(f_lo, f_hi), scalar=g,
         )
+
+    def _inverse_bracket(self) -> tuple[float, float, float, float]:
+        """(lo, hi, x_k(lo), x_k(hi)) of :meth:`_u_of_x`'s bracket, computed once per arc."""
+        cached = self.__dict__.get("_bracket_cache")
+        if cached is None:
+            lo, hi = min(self.u_start, self.u_end), max(self.u_start, self.u_end)
+            ev1 = self.path._evaluate_axis
+            cached = (lo, hi, ev1(lo, 0, "right", self.axis), ev1(hi, 0, "right", self.axis))
+            self.__dict__["_bracket_cache"] = cached
+        return cached
 
     def _state(self, tau: np.ndarray):
         return self._axis_state(tau)[:4]
