@@ -97,7 +97,7 @@ def test_array_solver_is_the_scalar_iteration_element_by_element(maxiter):
 @pytest.mark.parametrize("maxiter", [1, 3, 5, 8, 100])
 def test_known_end_values_and_the_float_finish_change_no_bit(maxiter):
     """``f_ends`` (f at a common bracket's ends, known to the caller) and ``scalar``
-    (the last one or two open elements finish in floats) are the same iteration: every
+    (the last few open elements finish in floats) are the same iteration: every
     root equal to the last bit to the plain array solve, also out of iterations, on
     targets that converge from 1 to 30 steps (near a flat point and a triple root)."""
     cases = dict(FUNCTIONS, triple=(lambda x: -((1.0 - x) ** 3), lambda x: 3 * (1.0 - x) ** 2))

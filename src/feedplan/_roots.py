@@ -7,6 +7,11 @@ from typing import Any
 
 import numpy as np
 
+#: open elements at which :func:`solve_monotone` with ``scalar`` finishes in floats: an
+#: array step costs about ten float steps of one element (fewer M instructions on
+#: Example 2 and the rose petal at 6 than at 2, benchmarks/instructions_cj.py's method)
+SCALAR_FINISH = 6
+
 
 def solve_monotone(
     f: Callable[[np.ndarray], np.ndarray],
@@ -35,6 +40,11 @@ def solve_monotone(
     f_ends : (float, float), optional
         f(lo) and f(hi) where ``lo`` and ``hi`` are floats (the same bracket for every
         element), known to the caller: f is then not evaluated at the ends.
+    scalar : (g, dg), optional
+        f and df as float callables, rounding as f and df do: the last
+        :data:`SCALAR_FINISH` open elements finish the same iteration in floats (an
+        element near a double root takes 10-30 steps, and an array step costs about
+        ten float steps).
     """
     target = np.atleast_1d(np.asarray(target, dtype=float))
     if target.size == 1:
@@ -65,7 +75,7 @@ def solve_monotone(
         for it in range(maxiter):
             if xi.size == 0:
                 break
-            if scalar is not None and xi.size <= 2:
+            if scalar is not None and xi.size <= SCALAR_FINISH:
                 if idx is None:
                     idx = np.arange(x.size)
                 for i in range(xi.size):

@@ -306,8 +306,8 @@ class AxisMotionArc(Segment):
     def _u_of_x(self, x: np.ndarray) -> np.ndarray:
         """u on the arc where the control axis is at ``x``: x_k(u) = x solved by the
         safeguarded Newton iteration on [u_start, u_end], with the axis positions at the
-        bracket's ends computed once per arc; the last one or two points of an array
-        still open finish the iteration in floats (the path's one-point forms, the same
+        bracket's ends computed once per arc; the last few points of an array still
+        open finish the iteration in floats (the path's one-point forms, the same
         roundings: near a turn of the axis they converge slowly, and an array step for
         them costs ten float steps)."""
         k = self.axis
