@@ -24,9 +24,11 @@ from feedplan.plan import Plan
 from feedplan.planners import _guard, _lp_core
 from feedplan.planners import _timelaw as tl
 from feedplan.planners import auto as auto_module
+from feedplan.planners import cj as cj_module
 from feedplan.planners import lp as lp_module
 from feedplan.planners._view import SpanView
 from feedplan.planners.cj import plan_span as cj_plan_span
+from feedplan.planners.cj.budget import _STEPS_LEFT
 
 EX1 = fp.Polynomial([[0, 10], [0, 0, 10]])
 EX1_LIMITS = fp.Limits(vmax=80, amax=800, jmax=1e4)
@@ -375,6 +377,33 @@ def test_fp_cj_budget(cj_example1):
     # a budget that is not spent changes nothing, to the last bit
     segs, _ = cj_plan_span(EX1, EX1_LIMITS, 0.0, 1.0, budget=10**6)
     assert [g.to_dict() for g in segs] == [g.to_dict() for g in cj_example1.segments]
+
+
+def test_fp_cj_starts_the_landing_depth_only_with_enough_budget_left(monkeypatch):
+    """After a fallback the landing depth plans the span again, which takes about as
+    many steps as the quick depth did: it is started only where at least that many are
+    left of the budget. Example 1 (V = 80, A = 800) falls back once; its quick depth's
+    step count n is counted here without a budget (the budget's counter, unspent)."""
+    left = [10**9]
+    token = _STEPS_LEFT.set(left)
+    try:
+        cj_plan_span(EX1, EX1_LIMITS, 0.0, 1.0, search="quick")
+    finally:
+        _STEPS_LEFT.reset(token)
+    n = 10**9 - left[0]
+    depths: list[str] = []
+    real = cj_module._plan_span
+
+    def spy(path, limits, u_a, u_b, depth, fallbacks=None):
+        depths.append(depth)
+        return real(path, limits, u_a, u_b, depth, fallbacks)
+
+    monkeypatch.setattr(cj_module, "_plan_span", spy)
+    _, diag = cj_plan_span(EX1, EX1_LIMITS, 0.0, 1.0, budget=2 * n - 1)
+    assert depths == ["quick"] and diag["depth"] == "quick" and diag["fallbacks"] == 1
+    depths.clear()
+    cj_plan_span(EX1, EX1_LIMITS, 0.0, 1.0, budget=2 * n)
+    assert depths == ["quick", "landing"]
 
 
 def test_auto_on_a_program_remaps_the_optimizer_plan(standin_core):

@@ -65,9 +65,9 @@ from .driver import _guard
 
 #: FP_CJ's default budget per span, in construction steps (events, back-offs and
 #: bisection steps; see :func:`.cj.plan_span`). A count, so the default plan is the same
-#: on every machine. FP_CJ's quick depth takes 242 steps on Example 1 (V = 80, A = 800,
-#: J = 1e4) and 298 on Example 2 (V = 100), both exact; the suite's other curves take
-#: 348-4,544 steps (1.5-10 s of CPU) and go to the optimizer under this budget (measured
+#: on every machine. FP_CJ's quick depth takes 236 steps on Example 1 (V = 80, A = 800,
+#: J = 1e4) and 286 on Example 2 (V = 100), both exact; the suite's other curves take
+#: 334-5,074 steps (0.6-7 s of CPU) and go to the optimizer under this budget (measured
 #: by benchmarks/cj_steps.py).
 DEFAULT_CJ_BUDGET = 320
 

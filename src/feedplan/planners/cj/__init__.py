@@ -131,7 +131,8 @@ def plan_span(path: Path, limits: Limits, u_a: float, u_b: float, search: str = 
     :class:`~feedplan.errors.BudgetExceededError` (an InfeasibleError, step
     ``"budget"``), also out of the depths that would otherwise try again (only the
     landing depth's second try, when the budget runs out in it, leaves the quick plan
-    standing). Without a budget the construction is the same operation for operation.
+    standing; it is not started where less of the budget is left than the quick depth
+    took). Without a budget the construction is the same operation for operation.
     """
     if options:  # as FP_CA: a misspelt option must not be ignored silently
         raise InvalidInputError(f"FP_CJ: unknown option(s) {sorted(options)}; known: "
@@ -162,6 +163,8 @@ def _plan_span_depths(path: Path, limits: Limits, u_a: float, u_b: float, search
         segs, diag = _line_span(path, limits, u_a, u_b, line)
         return segs, {**diag, "depth": "straight", "fallbacks": 0}
     fallbacks: list[float] = []
+    left = _STEPS_LEFT.get()
+    before = None if left is None else left[0]
     try:
         quick = _plan_span(path, limits, u_a, u_b, "quick", fallbacks)
     except BudgetExceededError:
@@ -182,6 +185,12 @@ def _plan_span_depths(path: Path, limits: Limits, u_a: float, u_b: float, search
                                   step=deep.step, u=deep.u) from exc
     quick[1].update(depth="quick", fallbacks=len(fallbacks))
     if not fallbacks or search == "quick":
+        return quick
+    if left is not None and before is not None and left[0] < before - left[0]:
+        # the landing depth plans the span again, its backward pass in full: it takes
+        # about as many steps as the quick depth did (141 where the quick one took 157
+        # and 159, the two of ten tries under the default budget that resolved, on 110
+        # problems of the property suite); with fewer left, it is not started
         return quick
     try:
         landed = _plan_span(path, limits, u_a, u_b, "landing")
