@@ -530,3 +530,48 @@ def test_line_span_of_a_composite_uses_the_closed_form():
     one = fp.plan(fp.Line([0, 0], [10, 5]), lim, method="cj")
     assert plan.total_time == pytest.approx(3 * one.total_time, rel=1e-12)
     assert fp.verify(plan).ok
+
+
+
+def test_quick_backoff_search_tracks_an_untracked_limit_before_sweeping_on(monkeypatch):
+    """The quick back-off search (phi on the arc starts, latest first) stops its sweep
+    where a run crossed a limit it does not track yet and starts the next round with
+    that limit tracked: in a round, no trial run of the sweep (outside the polish of a
+    bracket) follows one that crossed an untracked limit. Example 2 (V = 100, A = 800)
+    has such rounds; its plan time stays the benchmarks' FP_CJ value."""
+    from feedplan.planners.cj import backoff
+
+    real_root, real_run, real_polish = backoff._touch_root, backoff.run, backoff._polish_touch
+    rounds: list[list[tuple[bool, bool]]] = []  # per round: (in a polish, crossed untracked)
+    polishing = [False]
+
+    def run(model, st, t, mode, barrier, track=None, *args, **kwargs):
+        arcs, out = real_run(model, st, t, mode, barrier, track, *args, **kwargs)
+        if rounds and track is not None:
+            crossed = (out.kind == "violation" and out.reason.startswith(("VLS", "backward"))
+                       and out.reason not in track)
+            rounds[-1].append((polishing[0], crossed))
+        return arcs, out
+
+    def touch_root(model, traj, out, barrier, labels, t_anchor):
+        rounds.append([])
+        return real_root(model, traj, out, barrier, labels, t_anchor)
+
+    def polish(*args, **kwargs):
+        polishing[0] = True
+        try:
+            return real_polish(*args, **kwargs)
+        finally:
+            polishing[0] = False
+
+    monkeypatch.setattr(backoff, "run", run)
+    monkeypatch.setattr(backoff, "_touch_root", touch_root)
+    monkeypatch.setattr(backoff, "_polish_touch", polish)
+    path = fp.Polynomial([[0, 10], [0, 100, -400, 300]])
+    plan = fp.plan(path, fp.Limits(vmax=100, amax=800, jmax=1e4), method="cj", search="quick")
+    assert plan.total_time == pytest.approx(1.083504, abs=1e-6)
+    sweeps = [[crossed for in_polish, crossed in r if not in_polish] for r in rounds]
+    cut = [r for r in sweeps if any(r)]
+    assert cut  # rounds whose sweep met an untracked limit
+    for r in cut:
+        assert r.index(True) == len(r) - 1  # the last run of its sweep

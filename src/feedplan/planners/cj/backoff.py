@@ -31,7 +31,8 @@ def _touch_backoff(model, traj, out, barrier, t_anchor: float | None = None,
     along the run from P, relaxed on them (negative when the run crosses one); P solves
     phi = 0 by brentq after bracketing on a sample of the trajectory (its arc starts
     and points of the current run from ``t_anchor``). A run that crosses a limit not
-    yet tracked makes phi undefined there; that limit is tracked in the next round.
+    yet tracked makes phi undefined there; that limit is tracked in the next round
+    (which the quick search starts at once: the latest touch lies past that point).
     Returns (head, arcs P..Q, touched label) or None; the caller then falls back to
     bisection on viability. A touch whose Q is not past ``min_q`` (the point the last
     back-off reached: no progress) counts as none found, so the thorough search runs."""
@@ -39,7 +40,10 @@ def _touch_backoff(model, traj, out, barrier, t_anchor: float | None = None,
     # run, and the edge of phi's domain) only when that finds nothing
     for deep in ((False, True) if thorough else (False,)):
         labels = first or (out.reason,)
-        for _ in range(4):  # the binding limit may be another one than the first crossed
+        # the binding limit may be another one than the first crossed: a round per
+        # limit that made phi undefined, at most one per margin label (2 per axis, the
+        # feed, VSC2, the backward trajectory, the CSJ arcs) and the first
+        for _ in range(2 * model.dim + 5):
             if not all(lb.startswith(_MARGIN_LABELS) for lb in labels):
                 break
             found, seen = _touch_root(model, traj, out, barrier, labels,
@@ -98,6 +102,12 @@ def _touch_root(model: SpanModel, traj: list[Segment], out: Outcome,
             cands |= set(np.linspace(a.t_start, min(a.t_end, t_end), 13)[1:-1].tolist())
     later_t, later_v = t_end, value(t_end)
     for t in sorted(cands, reverse=True):
+        if t_anchor is None and any(lb.startswith(_MARGIN_LABELS) and lb not in labels
+                                    for lb in seen):
+            # the quick search: a limit not tracked made phi undefined at a later
+            # point, so the latest touch lies past a round that tracks it; the rest of
+            # this sweep (each point a trial run) is not needed first
+            return None, seen
         v = value(t)
         if v > 0 and not later_v > 0:
             lo, hi = t, later_t
