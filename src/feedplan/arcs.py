@@ -15,6 +15,7 @@ Times are absolute [s]; each segment covers [t_start, t_end] and [u_start, u_end
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
+from functools import cached_property
 from typing import Any, ClassVar
 
 import numpy as np
@@ -311,7 +312,7 @@ class AxisMotionArc(Segment):
         roundings: near a turn of the axis they converge slowly, and an array step for
         them costs ten float steps)."""
         k = self.axis
-        lo, hi, f_lo, f_hi = self._inverse_bracket()
+        lo, hi, f_lo, f_hi = self._inverse_bracket
         ev1 = self.path._evaluate_axis
         g = (lambda u: ev1(u, 0, "right", k), lambda u: ev1(u, 1, "right", k))
         if x.size == 1:  # the root solves' case, in floats (the same iteration)
@@ -324,15 +325,12 @@ class AxisMotionArc(Segment):
             x, lo, hi, f_ends=(f_lo, f_hi), scalar=g,
         )
 
+    @cached_property
     def _inverse_bracket(self) -> tuple[float, float, float, float]:
         """(lo, hi, x_k(lo), x_k(hi)) of :meth:`_u_of_x`'s bracket, computed once per arc."""
-        cached = self.__dict__.get("_bracket_cache")
-        if cached is None:
-            lo, hi = min(self.u_start, self.u_end), max(self.u_start, self.u_end)
-            ev1 = self.path._evaluate_axis
-            cached = (lo, hi, ev1(lo, 0, "right", self.axis), ev1(hi, 0, "right", self.axis))
-            self.__dict__["_bracket_cache"] = cached
-        return cached
+        lo, hi = min(self.u_start, self.u_end), max(self.u_start, self.u_end)
+        ev1 = self.path._evaluate_axis
+        return lo, hi, ev1(lo, 0, "right", self.axis), ev1(hi, 0, "right", self.axis)
 
     def _state(self, tau: np.ndarray):
         return self._axis_state(tau)[:4]

@@ -163,8 +163,8 @@ def _plan_span_depths(path: Path, limits: Limits, u_a: float, u_b: float, search
         segs, diag = _line_span(path, limits, u_a, u_b, line)
         return segs, {**diag, "depth": "straight", "fallbacks": 0}
     fallbacks: list[float] = []
-    left = _STEPS_LEFT.get()
-    before = None if left is None else left[0]
+    left = _STEPS_LEFT.get()  # (None: no budget)
+    before = left[0] if left is not None else 0
     try:
         quick = _plan_span(path, limits, u_a, u_b, "quick", fallbacks)
     except BudgetExceededError:
@@ -186,7 +186,7 @@ def _plan_span_depths(path: Path, limits: Limits, u_a: float, u_b: float, search
     quick[1].update(depth="quick", fallbacks=len(fallbacks))
     if not fallbacks or search == "quick":
         return quick
-    if left is not None and before is not None and left[0] < before - left[0]:
+    if left is not None and left[0] < before - left[0]:
         # the landing depth plans the span again, its backward pass in full: it takes
         # about as many steps as the quick depth did (141 where the quick one took 157
         # and 159, the two of ten tries under the default budget that resolved, on 110

@@ -50,12 +50,18 @@ def _touch_backoff(model, traj, out, barrier, t_anchor: float | None = None,
                                       t_anchor if deep else None)
             if found is not None and found[1][-1].end.u > min_q:
                 return found
-            new = tuple(lb for lb in dict.fromkeys(seen)
-                        if lb.startswith(_MARGIN_LABELS) and lb not in labels)
+            new = _untracked(seen, labels)
             if not new:
                 break
             labels = labels + new
     return None
+
+
+def _untracked(seen: list[str], labels: tuple[str, ...]) -> tuple[str, ...]:
+    """The margin labels of ``seen`` (limits that made phi undefined) not among the
+    tracked ``labels``: what the next round of the search tracks besides them."""
+    return tuple(lb for lb in dict.fromkeys(seen)
+                 if lb.startswith(_MARGIN_LABELS) and lb not in labels)
 
 
 def _touch_root(model: SpanModel, traj: list[Segment], out: Outcome,
@@ -102,8 +108,7 @@ def _touch_root(model: SpanModel, traj: list[Segment], out: Outcome,
             cands |= set(np.linspace(a.t_start, min(a.t_end, t_end), 13)[1:-1].tolist())
     later_t, later_v = t_end, value(t_end)
     for t in sorted(cands, reverse=True):
-        if t_anchor is None and any(lb.startswith(_MARGIN_LABELS) and lb not in labels
-                                    for lb in seen):
+        if t_anchor is None and _untracked(seen, labels):
             # the quick search: a limit not tracked made phi undefined at a later
             # point, so the latest touch lies past a round that tracks it; the rest of
             # this sweep (each point a trial run) is not needed first
