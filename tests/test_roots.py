@@ -187,3 +187,56 @@ def test_settled_brentq_stops_within_its_function_tolerance(name):
         assert calls["settled"] <= calls["plain"]
         if ftol == 0.0:
             assert x == pytest.approx(ref, abs=2e-15)
+
+
+#: the touch back-off's phi near a touch: a jerk ramp from rest (phi = 1 - 2 x^2 on the
+#: first arc of a run) and a run that stays clear of the limit (phi = 1 exactly, the
+#: search's PHI_CLEAR) until just before the root
+BACKOFF_FUNCTIONS = {
+    "jerk ramp": (lambda u: 1.0 - 2.0 * u * u, float("nan")),
+    "clear, then a ramp": (lambda u: 1.0 if u < 0.9
+                           else 0.05 - 2.0 * (u - 0.9) - 10.0 * (u - 0.9) ** 2, 1.0),
+}
+
+
+@pytest.mark.parametrize("name", list(FUNCTIONS) + list(BACKOFF_FUNCTIONS))
+@pytest.mark.parametrize("ftol", [1e-8, 1e-13, 0.0])
+def test_quadratic_root_settles_as_brentq_in_fewer_evaluations(name, ftol):
+    """The touch back-off's root search (``_quadratic_root_settled``: Muller steps,
+    bracketed): on smooth functions and on phi's shapes the root it returns has |f| <=
+    ftol, or is scipy brentq's own root to 2e-15 where no iterate settles first (scipy's
+    brentq on the same bracket is the reference), and it evaluates f no more often than
+    brentq does."""
+    from feedplan.planners.cj.numerics import _quadratic_root_settled
+
+    if name in FUNCTIONS:
+        f, flat = FUNCTIONS[name][0], float("nan")
+        target = 0.5 * (f(0.0) + f(1.0))
+    else:
+        (f, flat), target = BACKOFF_FUNCTIONS[name], 0.0
+    calls = {"quadratic": 0, "brentq": 0}
+
+    def g(u, key):
+        calls[key] += 1
+        return float(f(u)) - target
+
+    x = _quadratic_root_settled(lambda u: g(u, "quadratic"), 0.0, 1.0, 1e-15, ftol, flat)
+    ref = optimize.brentq(lambda u: g(u, "brentq"), 0.0, 1.0, xtol=1e-15)
+    assert abs(float(f(x)) - target) <= max(ftol, 1e-14 * max(1.0, abs(target)))
+    assert calls["quadratic"] <= calls["brentq"]
+    if ftol == 0.0:
+        assert x == pytest.approx(ref, abs=2e-15)
+    if name == "jerk ramp":
+        # f is a parabola: the ends and the first (secant) step give three points on
+        # it, the parabola through them is f, and its root is f's to round-off; one
+        # more evaluation settles it or closes the bracket (brentq takes 10)
+        assert calls["quadratic"] <= 6
+
+
+def test_quadratic_root_refuses_a_bracket_without_a_sign_change():
+    """As scipy's brentq: ValueError where f(a) and f(b) have the same sign (the touch
+    search takes that as no touch in the bracket)."""
+    from feedplan.planners.cj.numerics import _quadratic_root_settled
+
+    with pytest.raises(ValueError, match="different signs"):
+        _quadratic_root_settled(lambda u: 1.0 + u, 0.0, 1.0, 1e-15, 1e-13, 1.0)

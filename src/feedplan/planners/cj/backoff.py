@@ -19,7 +19,7 @@ from .margins import _MARGIN_LABELS, CSJ_LABEL, _margins
 from .numerics import _domain_edge, _minimize
 from .runs import Outcome, run
 from .tolerances import GRID, TRACK_SKIP
-from .touch import _polish_touch, _Undefined
+from .touch import PHI_CLEAR, _polish_touch, _Undefined
 from .trajectory import LandingSet, _end_time, _state_on
 
 
@@ -82,9 +82,9 @@ def _touch_root(model: SpanModel, traj: list[Segment], out: Outcome,
             # no local minimum near the limit: the run crossed it (negative), or stays
             # clear of it; its lowest margin then keeps phi's slope for the root finder
             # where it is well clear (a lowest margin near 0 at the run's start is where
-            # the run leaves that limit: 1 as before)
+            # the run leaves that limit: PHI_CLEAR, 1, as before)
             v = float(o.value)
-            return v if v < 0 or TRACK_SKIP < v < 1.0 else 1.0
+            return v if v < 0 or TRACK_SKIP < v < PHI_CLEAR else PHI_CLEAR
         raise _Undefined(o.reason)
 
     def value(t: float) -> float:

@@ -12,10 +12,14 @@ from ...arcs import AxisMotionArc, Segment
 from .._phase import SpanModel
 from .controls import _control_of, build_arc
 from .margins import CSJ_LABEL, VSC2_LABEL, _margins, _on_break
-from .numerics import _brentq, _brentq_settled
+from .numerics import _brentq, _quadratic_root_settled
 from .runs import Outcome, run
 from .tolerances import SETTLED_TOL, TOUCH_TOL
 from .trajectory import Branch, _arc_state, _truncate, cut
+
+#: phi's value where the run from a back-off point stays clear of the limit (no local
+#: minimum near it): it bounds the touch's bracket but has no slope to follow
+PHI_CLEAR = 1.0
 
 
 class _Undefined(Exception):
@@ -23,8 +27,10 @@ class _Undefined(Exception):
 
 
 def _polish_touch(model, traj, barrier, labels, phi, memo, lo: float, hi: float):
-    """brentq on phi in the bracket [lo, hi], then the checks of :func:`_accept_touch`."""
-    t_star = _brentq_settled(phi, lo, hi, 4e-16 * max(1.0, hi), SETTLED_TOL)
+    """The root of phi in the bracket [lo, hi] (:func:`._quadratic_root_settled`), then
+    the checks of :func:`_accept_touch`."""
+    t_star = _quadratic_root_settled(phi, lo, hi, 4e-16 * max(1.0, hi), SETTLED_TOL,
+                                     PHI_CLEAR)
     if t_star not in memo:
         phi(t_star)
     return _accept_touch(model, traj, barrier, labels, t_star, *memo[t_star])
