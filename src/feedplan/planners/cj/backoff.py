@@ -6,6 +6,7 @@ and then where the critical run touches; the back-off onto a constant-speed jerk
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -20,7 +21,7 @@ from .numerics import _domain_edge, _minimize
 from .runs import Outcome, run
 from .tolerances import GRID, TRACK_SKIP
 from .touch import PHI_CLEAR, _polish_touch, _Undefined
-from .trajectory import LandingSet, _end_time, _state_on
+from .trajectory import LandingSet, _arc_state, _end_time, _state_on
 
 
 def _touch_backoff(model, traj, out, barrier, t_anchor: float | None = None,
@@ -107,6 +108,12 @@ def _touch_root(model: SpanModel, traj: list[Segment], out: Outcome,
         if isinstance(a, ConstantSpeedArc) and a.t_start < t_end:
             cands |= set(np.linspace(a.t_start, min(a.t_end, t_end), 13)[1:-1].tolist())
     later_t, later_v = t_end, value(t_end)
+    if barrier is not None and out.reason == "backward trajectory" and t_end in memo:
+        # where the barrier was crossed on a long arc, the bracket of its start is
+        # flat but near its end (the run from P reaches the barrier only there)
+        guess = _landing_guess(out, barrier, memo[t_end][0])
+        if guess is not None and traj[0].t_start < guess:
+            cands.add(guess)
     for t in sorted(cands, reverse=True):
         if t_anchor is None and _untracked(seen, labels):
             # the quick search: a limit not tracked made phi undefined at a later
@@ -285,3 +292,47 @@ def _csj_backoff(model: SpanModel, traj, out: Outcome, barrier, t_anchor: float,
     if got[0] and isinstance(got[0][-1], ConstantSpeedArc):
         return None  # a P on that arc itself would only come back to it
     return got
+
+
+def _landing_guess(out: Outcome, barrier: LandingSet, arcs: list[Segment]) -> float | None:
+    """The back-off time P expected for a landing on the backward trajectory that the
+    run crossed at ``out``: :func:`tangent_backoff` on the slopes (u-ddot) and u-jerks
+    there, of the trajectory, the barrier, and the minimal-jerk run from the crossing
+    (``arcs``, the run phi made there). A sweep candidate: the sweep otherwise starts
+    the landing's bracket at the last arc's start, across a long speed arc where phi is
+    flat but near its end."""
+    st = out.state
+    branch = barrier.branch_at(st.u, st.s)
+    seg = branch.run.arc_at(st.u) if branch is not None else None
+    if seg is None or not arcs:
+        return None
+    _, _, w_b, z_b = (float(q[0]) for q in seg.state(seg.time_at(st.u)))
+    z = float(_arc_state(arcs[0], np.array([0.0]))[3][0])
+    d = tangent_backoff(w_b - st.w, z_b, z)
+    return None if d is None else out.t - d
+
+
+def tangent_backoff(dw: float, z_b: float, z: float) -> float | None:
+    """How long d before a crossing a run of jerk ``z`` must leave a trajectory to
+    touch the barrier it crossed, in a second-order model in time about the crossing
+    (x = t - t_c): the trajectory s_c + w x, the barrier s_c + (w + dw) x + z_b x^2 / 2,
+    the run from x = -d with the trajectory's state, s_c + w x + z (x + d)^2 / 2. They
+    touch at x > 0 where values and slopes agree: z (x + d) = dw + z_b x and
+    z (x + d)^2 / 2 = dw x + z_b x^2 / 2, so z_b (z_b - z) x^2 + 2 dw (z_b - z) x
+    + dw^2 = 0 (its least positive root) and d = (dw + z_b x) / z - x. None where the
+    model has no touch (the barrier not below the trajectory's slope, z not negative)."""
+    if not (z < 0 and dw < 0 and math.isfinite(z_b)):
+        return None
+    a, b, c = z_b * (z_b - z), 2.0 * dw * (z_b - z), dw * dw
+    if a == 0.0:
+        xs = [-c / b] if b != 0.0 else []
+    else:
+        disc = b * b - 4.0 * a * c
+        root = math.sqrt(disc) if disc >= 0 else float("nan")
+        xs = [(-b - root) / (2.0 * a), (-b + root) / (2.0 * a)]
+    xs = [x for x in xs if x > 0]
+    if not xs:
+        return None
+    x = min(xs)
+    d = (dw + z_b * x) / z - x
+    return d if math.isfinite(d) and d > 0 else None
