@@ -99,7 +99,8 @@ def _greedy_pass(model: SpanModel, barrier: LandingSet | None,
             if land is not None and land[2] == "backward trajectory" and (
                     touch is None or _end_time(land[0]) > _end_time(touch[0])):
                 touch = land
-        passage = _vsc1_passage(model, traj, st, t, out, barrier, 41 if thorough else 13)
+        passage = _vsc1_passage(model, traj, st, t, out, barrier, 41 if thorough else 13,
+                                -np.inf if touch is None else _end_time(touch[0]))
         if passage is not None and (touch is None or passage[3] > _end_time(touch[0])):
             head, q_arcs, first_c, _ = passage
             traj = head + q_arcs

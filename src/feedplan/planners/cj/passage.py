@@ -21,7 +21,8 @@ from .trajectory import LandingSet, _state_on, _truncate
 
 
 def _vsc1_passage(model: SpanModel, traj: list[Segment], anchor: State, t_anchor: float,
-                  out: Outcome, barrier: LandingSet | None, samples: int = 13):
+                  out: Outcome, barrier: LandingSet | None, samples: int = 13,
+                  after: float = -np.inf):
     """Back-off onto a VSC1 passage: the minimal-jerk arc of the axis k that has its
     next x_k' = 0 at u0 reaches u0 with zero axis velocity (its cubic stationary
     exactly at x_k(u0)), then continues with the same axis jerk on the other side; or
@@ -32,7 +33,9 @@ def _vsc1_passage(model: SpanModel, traj: list[Segment], anchor: State, t_anchor
     arc (tau_s: its first stationary time) is continuous in the back-off time t_P:
     positive when the axis turns before u0, negative when it would overshoot. The
     latest sign change on a sample of the current run is polished with brentq.
-    Returns (head, arcs P..u0, control after u0, t_P) or None.
+    Returns (head, arcs P..u0, control after u0, t_P) or None. A passage counts only
+    where its t_P is later than ``after`` (the back-off time of a touch found): the
+    sample's cells that end before it are not tried (their trial runs not made).
     """
     ahead = sorted((float(u0), k) for k in range(model.dim) for u0 in model.crit[k]
                    if u0 > anchor.u + 1e-9)
@@ -46,14 +49,15 @@ def _vsc1_passage(model: SpanModel, traj: list[Segment], anchor: State, t_anchor
         targets.append(beyond[0])
     best = None
     for u0, k in targets:
-        got = _vsc1_passage_onto(model, traj, t_anchor, out, barrier, samples, u0, k)
+        got = _vsc1_passage_onto(model, traj, t_anchor, out, barrier, samples, u0, k, after)
         if got is not None and (best is None or got[3] > best[3]):
             best = got
     return best
 
 
 def _vsc1_passage_onto(model: SpanModel, traj: list[Segment], t_anchor: float, out: Outcome,
-                       barrier: LandingSet | None, samples: int, u0: float, k: int):
+                       barrier: LandingSet | None, samples: int, u0: float, k: int,
+                       after: float = -np.inf):
     """:func:`_vsc1_passage` onto the zero u0 of x_k'."""
     x_star = float(model.path.evaluate(u0, 0)[k])
 
@@ -85,13 +89,16 @@ def _vsc1_passage_onto(model: SpanModel, traj: list[Segment], t_anchor: float, o
 
     t_end = out.t
     ts = np.linspace(t_anchor, t_end, samples)
+    # a root in a cell that ends by ``after`` cannot be later than the touch found: the
+    # sample from the last point before it (the same points, fewer of them tried)
+    first = max(int(np.searchsorted(ts, after, side="right")) - 1, 0)
     found = None
     # the axis arc that meets u0 is the last one of its axis in the run, or (when the
     # run grazes a CASS just before u0 and comes back) the first one: phi of each is
     # continuous in t_P; the latest root of either is the back-off point
     for pick in ("last", "first"):
-        vals = []
-        for tt in ts:
+        vals = [np.nan] * first
+        for tt in ts[first:]:
             try:
                 vals.append(k_arc(float(tt), pick)[0])
             except BudgetExceededError:
