@@ -19,6 +19,9 @@ V = 100 mm/s, A = 1000 mm/s^2, J = 2e4 mm/s^3.
 
     .venv/bin/python benchmarks/bench_programs.py [--root DIR] [--dirs linuxcnc]
         [--workers 1] [--only NAME] [--method auto] [--time-limit S] [--repeats 3]
+        [--readme]
+
+(``--readme`` prints, after the table, the README's shorter one of the same runs.)
 """
 
 from __future__ import annotations
@@ -85,6 +88,8 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=1,
                     help="plans per program; the table gives the median CPU time and "
                          "its range (default 1)")
+    ap.add_argument("--readme", action="store_true",
+                    help="also print the README's shorter table of the same runs")
     args = ap.parse_args()
     root = Path(args.root)
     files = sorted(p for sub in args.dirs.split(",") for p in (root / sub).glob("*")
@@ -115,20 +120,27 @@ def main() -> None:
             continue
         name += note
         t_read = time.perf_counter() - t0
-        row = (f"| {name} | {generator(path, text)} | {len(tokenize(text)):,} | "
-               f"{prog.n_pieces:,} | {len(prog.stops):,} | {t_read:.2f} |")
-        if run(name, row, prog, limits, args, messages):
+        head = [name, generator(path, text), f"{len(tokenize(text)):,}",
+                f"{prog.n_pieces:,}", f"{len(prog.stops):,}"]
+        row = "| " + " | ".join(head) + f" | {t_read:.2f} |"
+        if run(name, row, prog, limits, args, messages, head):
             failed.append(path)
     # a program the planner cannot plan as programmed: once more with exact_stop=True
     # (every joint that is not C^2 a stop, no blends), which the table marks
     for path in failed:
         prog, _ = read(path, exact_stop=True)
         name = f"{path.name} (exact_stop=True)"
-        row = f"| {name} | | | {prog.n_pieces:,} | {len(prog.stops):,} | |"
-        run(name, row, prog, limits, args, messages)
+        head = [name, "", "", f"{prog.n_pieces:,}", f"{len(prog.stops):,}"]
+        row = "| " + " | ".join(head) + " | |"
+        run(name, row, prog, limits, args, messages, head)
     if messages:
         print("\nFailures (whole messages):\n")
         print("\n".join(f"- {m}" for m in messages))
+    if args.readme:
+        print("\n| program | generator | blocks | pieces | stops | plan CPU [s] "
+              "| machining [s] | plan / machining | verify |")
+        print("|---|---|---|---|---|---|---|---|---|")
+        print("\n".join("| " + " | ".join(cells) + " |" for cells in README_ROWS))
 
 
 def cpu_time() -> float:
@@ -159,9 +171,15 @@ def reference_time() -> float:
     return cpu_time() - c0
 
 
+#: the README's table (``--readme``): the first five cells of each row, then plan CPU,
+#: machining, their ratio and verify
+README_ROWS: list[list[str]] = []
+
+
 def run(name: str, row: str, prog: feedplan.GcodeProgram, limits: feedplan.Limits,
-        args: argparse.Namespace, messages: list[str]) -> bool:
-    """Plan, verify and print one table row; True when planning failed."""
+        args: argparse.Namespace, messages: list[str], head: list[str]) -> bool:
+    """Plan, verify and print one table row (and keep its README cells); True when
+    planning failed."""
     times, refs = [], []
     for _ in range(max(1, args.repeats)):
         refs.append(reference_time())
@@ -186,6 +204,8 @@ def run(name: str, row: str, prog: feedplan.GcodeProgram, limits: feedplan.Limit
           f"{'ok' if check.ok else 'FAILED'} | {float(np.median(refs)):.2f} |", flush=True)
     if not check.ok:
         messages.append(f"{name}: verify: " + "; ".join(check.failures))
+    README_ROWS.append(head + [f"{t_plan:.2f}", f"{c.machining:.1f}",
+                               f"{t_plan / c.machining:.3f}", "ok" if check.ok else "FAILED"])
     return False
 
 
