@@ -79,7 +79,10 @@ def _margins(model: SpanModel, arc: Segment, c: Control, mode: int, tau: np.ndar
         viol.append(fm[:, None])
         vlabels.append("VLS3 (feed)")
     if barrier is not None:
-        bm = (barrier.s_at(u) - s) / model.s_scale
+        # inf - inf where a trial arc's u-dot is infinite (overflow) off the barrier's range:
+        # NaN, which the scan counts as a crossing (numpy's warning is not the user's)
+        with np.errstate(invalid="ignore"):
+            bm = (barrier.s_at(u) - s) / model.s_scale
         viol.append(bm[:, None])
         vlabels.append("backward trajectory")
     if csj:
