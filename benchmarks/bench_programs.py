@@ -108,6 +108,7 @@ def main() -> None:
     print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     failed: list[Path] = []
     messages: list[str] = []
+    short: list[list[str]] = []  # the README's rows (--readme)
     for path in files:
         text = path.read_text(errors="replace")
         name = path.name
@@ -123,7 +124,7 @@ def main() -> None:
         head = [name, generator(path, text), f"{len(tokenize(text)):,}",
                 f"{prog.n_pieces:,}", f"{len(prog.stops):,}"]
         row = "| " + " | ".join(head) + f" | {t_read:.2f} |"
-        if run(name, row, prog, limits, args, messages, head):
+        if run(name, row, prog, limits, args, messages, head, short):
             failed.append(path)
     # a program the planner cannot plan as programmed: once more with exact_stop=True
     # (every joint that is not C^2 a stop, no blends), which the table marks
@@ -132,7 +133,7 @@ def main() -> None:
         name = f"{path.name} (exact_stop=True)"
         head = [name, "", "", f"{prog.n_pieces:,}", f"{len(prog.stops):,}"]
         row = "| " + " | ".join(head) + " | |"
-        run(name, row, prog, limits, args, messages, head)
+        run(name, row, prog, limits, args, messages, head, short)
     if messages:
         print("\nFailures (whole messages):\n")
         print("\n".join(f"- {m}" for m in messages))
@@ -140,7 +141,7 @@ def main() -> None:
         print("\n| program | generator | blocks | pieces | stops | plan CPU [s] "
               "| machining [s] | plan / machining | verify |")
         print("|---|---|---|---|---|---|---|---|---|")
-        print("\n".join("| " + " | ".join(cells) + " |" for cells in README_ROWS))
+        print("\n".join("| " + " | ".join(cells) + " |" for cells in short))
 
 
 def cpu_time() -> float:
@@ -171,15 +172,12 @@ def reference_time() -> float:
     return cpu_time() - c0
 
 
-#: the README's table (``--readme``): the first five cells of each row, then plan CPU,
-#: machining, their ratio and verify
-README_ROWS: list[list[str]] = []
-
-
 def run(name: str, row: str, prog: feedplan.GcodeProgram, limits: feedplan.Limits,
-        args: argparse.Namespace, messages: list[str], head: list[str]) -> bool:
-    """Plan, verify and print one table row (and keep its README cells); True when
-    planning failed."""
+        args: argparse.Namespace, messages: list[str], head: list[str],
+        short: list[list[str]]) -> bool:
+    """Plan, verify and print one table row; True when planning failed. Appends the
+    README's row to ``short``: ``head`` (the first five cells), then plan CPU,
+    machining, their ratio and verify."""
     times, refs = [], []
     for _ in range(max(1, args.repeats)):
         refs.append(reference_time())
@@ -204,7 +202,7 @@ def run(name: str, row: str, prog: feedplan.GcodeProgram, limits: feedplan.Limit
           f"{'ok' if check.ok else 'FAILED'} | {float(np.median(refs)):.2f} |", flush=True)
     if not check.ok:
         messages.append(f"{name}: verify: " + "; ".join(check.failures))
-    README_ROWS.append(head + [f"{t_plan:.2f}", f"{c.machining:.1f}",
+    short.append(head + [f"{t_plan:.2f}", f"{c.machining:.1f}",
                                f"{t_plan / c.machining:.3f}", "ok" if check.ok else "FAILED"])
     return False
 

@@ -65,10 +65,10 @@ from .driver import _guard
 
 #: FP_CJ's default budget per span, in construction steps (events, back-offs and
 #: bisection steps; see :func:`.cj.plan_span`). A count, so the default plan is the same
-#: on every machine. FP_CJ's quick depth takes 236 steps on Example 1 (V = 80, A = 800,
-#: J = 1e4), 194 on Example 2 (V = 100), 301 on the rose petal and 310 on the lissajous
-#: (pi u) curve, all exact; the suite's other curves take 411-4,139 steps (0.5-7 s of
-#: CPU) and go to the optimizer under this budget (measured by benchmarks/cj_steps.py).
+#: on every machine. FP_CJ's quick depth takes 222 steps on Example 1 (V = 80, A = 800,
+#: J = 1e4), 171 on Example 2 (V = 100), 215 on the rose petal, 236 and 318 on the two
+#: lissajous curves, all exact; the suite's other curves take 333-3,787 steps (1-14 s
+#: of CPU) and go to the optimizer under this budget (measured by benchmarks/cj_steps.py).
 DEFAULT_CJ_BUDGET = 320
 
 #: the most pieces of a composite a span may have for FP_CJ to be tried on it first

@@ -99,9 +99,10 @@ def _greedy_pass(model: SpanModel, barrier: LandingSet | None,
             if land is not None and land[2] == "backward trajectory" and (
                     touch is None or _end_time(land[0]) > _end_time(touch[0])):
                 touch = land
+        t_touch = -np.inf if touch is None else _end_time(touch[0])
         passage = _vsc1_passage(model, traj, st, t, out, barrier, 41 if thorough else 13,
-                                -np.inf if touch is None else _end_time(touch[0]))
-        if passage is not None and (touch is None or passage[3] > _end_time(touch[0])):
+                                t_touch)
+        if passage is not None and passage[3] > t_touch:
             head, q_arcs, first_c, _ = passage
             traj = head + q_arcs
             st, t = traj[-1].end, traj[-1].t_end

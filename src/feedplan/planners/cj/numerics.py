@@ -93,9 +93,9 @@ def _quadratic_root_settled(f, a: float, b: float, xtol: float, ftol: float,
     the smaller |f|. Raises ValueError where f(a) and f(b) have the same sign (as
     scipy's brentq)."""
     fa, fb = f(a), f(b)
-    if fa == 0.0 or abs(fa) <= ftol:
+    if abs(fa) <= ftol:
         return a
-    if fb == 0.0 or abs(fb) <= ftol:
+    if abs(fb) <= ftol:
         return b
     if (fa > 0.0) == (fb > 0.0):
         raise ValueError("f(a) and f(b) must have different signs")
@@ -119,7 +119,7 @@ def _quadratic_root_settled(f, a: float, b: float, xtol: float, ftol: float,
             x, slow = 0.5 * (lo + hi), 0
         x = min(max(x, left + 0.5 * xtol), right - 0.5 * xtol)
         v = f(x)
-        if v == 0.0 or abs(v) <= ftol:
+        if abs(v) <= ftol:
             return x
         if (v > 0.0) == (f_lo > 0.0):
             lo, f_lo = x, v
