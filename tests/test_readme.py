@@ -70,7 +70,7 @@ def test_readme_has_examples_in_known_languages():
 
 def test_readme_size_and_links():
     text = README.read_text()
-    assert len(text.encode()) < 27_000
+    assert len(text.encode()) < 25_000
     for target in re.findall(r"\]\(([^)#]+)\)", text):
         if "://" not in target:
             assert (ROOT / target).exists(), f"README links to {target}, not in the repository"
