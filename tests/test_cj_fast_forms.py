@@ -94,3 +94,30 @@ def test_a_feed_arc_state_at_one_point_rounds_as_the_array_form(index):
         assert np.array_equal(d, path.derivatives(u))
         for got, want in zip((s, w, z), speed_arc_state(path, arc.feed, u), strict=True):
             assert np.array_equal(got, want)
+
+
+@pytest.mark.parametrize("index", range(4))
+@pytest.mark.parametrize("mode", [1, -1])
+def test_margin_rows_with_the_constant_speed_jerk_column_equal_the_array_path(index, mode):
+    # reference: the array path of _margins at one point with csj=True for the column to
+    # the constant-speed jerk arcs (SpanModel.csj_speed on x''' there; the float rows use
+    # math.cbrt), and the float row without it for the others
+    path = _paths()[index]
+    model = SpanModel(path, LIMITS, 0.0, 1.0)
+    st = State(0.2, 2.0 / model.t_scale, 0.0)
+    arcs = [build_arc(model, Control("V"), State(0.3, 1.0, 0.0), 0.0)]
+    arcs += [build_arc(model, Control("J", k, 1), st, 0.0) for k in range(model.dim)
+             if model.active[k]]
+    compared = 0
+    for arc, tau_max, _ in arcs:
+        if not tau_max > 0:
+            continue
+        c = Control("V") if isinstance(arc, SpeedArc) else Control("J", arc.axis, 1)
+        for t in np.linspace(0.0, tau_max, 19)[1:-1].tolist():
+            row = _margin_row(model, arc, c, mode, t, None, csj=True)
+            _, vi, labels, _ = _margins(model, arc, c, mode, np.array([t]), None, csj=True)
+            assert labels[-1].startswith("CSJ")
+            assert np.array_equal(row[-1:], vi[0, -1:])
+            assert np.array_equal(row[:-1], _margin_row(model, arc, c, mode, t, None))
+            compared += 1
+    assert compared >= 17 * 2

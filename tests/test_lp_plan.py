@@ -379,6 +379,19 @@ def test_fp_cj_budget(cj_example1):
     assert [g.to_dict() for g in segs] == [g.to_dict() for g in cj_example1.segments]
 
 
+def _record_depths(monkeypatch) -> list[str]:
+    """The depths FP_CJ's plan_span runs from now on, in order (a spy on _plan_span)."""
+    depths: list[str] = []
+    real = cj_module._plan_span
+
+    def spy(path, limits, u_a, u_b, depth, fallbacks=None):
+        depths.append(depth)
+        return real(path, limits, u_a, u_b, depth, fallbacks)
+
+    monkeypatch.setattr(cj_module, "_plan_span", spy)
+    return depths
+
+
 def test_fp_cj_starts_the_landing_depth_only_with_enough_budget_left(monkeypatch):
     """After a fallback the landing depth plans the span again, which takes about as
     many steps as the quick depth did: it is started only where at least that many are
@@ -391,18 +404,24 @@ def test_fp_cj_starts_the_landing_depth_only_with_enough_budget_left(monkeypatch
     finally:
         _STEPS_LEFT.reset(token)
     n = 10**9 - left[0]
-    depths: list[str] = []
-    real = cj_module._plan_span
-
-    def spy(path, limits, u_a, u_b, depth, fallbacks=None):
-        depths.append(depth)
-        return real(path, limits, u_a, u_b, depth, fallbacks)
-
-    monkeypatch.setattr(cj_module, "_plan_span", spy)
+    depths = _record_depths(monkeypatch)
     _, diag = cj_plan_span(EX1, EX1_LIMITS, 0.0, 1.0, budget=2 * n - 1)
     assert depths == ["quick"] and diag["depth"] == "quick" and diag["fallbacks"] == 1
     depths.clear()
     cj_plan_span(EX1, EX1_LIMITS, 0.0, 1.0, budget=2 * n)
+    assert depths == ["quick", "landing"]
+
+
+def test_auto_runs_fp_cj_quick_depth_only_unless_asked(monkeypatch):
+    """The default method does not start FP_CJ's landing depth after a fallback (the
+    optimizer runs there): Example 1 falls back once, and its default plan is the quick
+    depth's, exact; search="full" starts the landing depth (the budget left allows it)."""
+    depths = _record_depths(monkeypatch)
+    plan = fp.plan(EX1, EX1_LIMITS)
+    d = plan.diagnostics["spans"][0]
+    assert depths == ["quick"] and d["construction"] == "cj" and d["fallbacks"] == 1
+    depths.clear()
+    fp.plan(EX1, EX1_LIMITS, search="full")
     assert depths == ["quick", "landing"]
 
 

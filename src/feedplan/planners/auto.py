@@ -65,11 +65,20 @@ from .driver import _guard
 
 #: FP_CJ's default budget per span, in construction steps (events, back-offs and
 #: bisection steps; see :func:`.cj.plan_span`). A count, so the default plan is the same
-#: on every machine. FP_CJ's quick depth takes 222 steps on Example 1 (V = 80, A = 800,
-#: J = 1e4), 171 on Example 2 (V = 100), 215 on the rose petal, 236 and 318 on the two
-#: lissajous curves, all exact; the suite's other curves take 333-3,787 steps (1-14 s
-#: of CPU) and go to the optimizer under this budget (measured by benchmarks/cj_steps.py).
+#: on every machine. FP_CJ's quick depth takes 109 steps on Example 1 (V = 80, A = 800,
+#: J = 1e4), 171 on Example 2 (V = 100), 170 on the helix, 215 on the rose petal, 236
+#: and 318 on the two lissajous curves, all exact; the suite's other curves take
+#: 488-2,807 steps (1-9 s of CPU) and go to the optimizer under this budget (measured
+#: by benchmarks/cj_steps.py).
 DEFAULT_CJ_BUDGET = 320
+
+#: FP_CJ's search depth in this method: "quick", without the landing depth's second try
+#: where the quick depth fell back on a back-off point (see :func:`.cj.plan_span`), since
+#: the optimizer runs there anyway. Measured on 120 problems of the property suite
+#: (``problems(with_jerk=True)``, derandomized): "full" gave no plan faster than "quick"
+#: on any of them; on Example 1 the second try spent the rest of the budget (the quick
+#: depth takes 109 steps) and did not resolve.
+DEFAULT_SEARCH = "quick"
 
 #: the most pieces of a composite a span may have for FP_CJ to be tried on it first
 #: (see the module's docstring); None: every span
@@ -95,7 +104,7 @@ def plan_span(path: Path, limits: Limits, u_a: float, u_b: float,
         FP_CJ is tried only on spans of at most this many pieces of a composite
         (default ``DEFAULT_CJ_MAX_PIECES``; None: on every span).
     search : {"full", "quick"}, optional
-        FP_CJ's search depth (see :func:`.cj.plan_span`).
+        FP_CJ's search depth (see :func:`.cj.plan_span`; default ``DEFAULT_SEARCH``).
     compare : bool, optional
         False (default): the optimizer is not run where FP_CJ's greedy construction
         resolved the span without a fallback (module docstring); True: it runs beside
@@ -149,9 +158,7 @@ def plan_span(path: Path, limits: Limits, u_a: float, u_b: float,
         if not isinstance(flag, bool | np.bool_):
             raise InvalidInputError(f"auto option {name} must be True or False; got "
                                     f"{flag!r}")
-    cj_opts: dict[str, Any] = {"budget": budget}
-    if "search" in options:
-        cj_opts["search"] = options["search"]
+    cj_opts: dict[str, Any] = {"budget": budget, "search": options.get("search", DEFAULT_SEARCH)}
     lp_opts = lp.check_options({k: v for k, v in options.items() if k in lp.OPTIONS},
                                "auto")
 

@@ -7,6 +7,8 @@ breakpoint.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from ...arcs import AxisMotionArc, Segment, SpeedArc, State
@@ -26,6 +28,9 @@ VSC2_LABEL = "VSC2 (breakpoint)"
 #: Bezier S-curve between its turns). Tracked like a limit in the back-off search,
 #: never a limit itself.
 CSJ_LABEL = "CSJ (constant-speed jerk arc)"
+
+#: the margin label of the feed limit (VLS3)
+FEED_LABEL = "VLS3 (feed)"
 
 #: the label prefixes of the margins a back-off search may track
 _MARGIN_LABELS = ("VLS1", "VLS2", "VLS3", "VSC2", "backward", "CSJ")
@@ -77,7 +82,7 @@ def _margins(model: SpanModel, arc: Segment, c: Control, mode: int, tau: np.ndar
         if c.kind == "V":
             fm = np.full_like(fm, np.inf)
         viol.append(fm[:, None])
-        vlabels.append("VLS3 (feed)")
+        vlabels.append(FEED_LABEL)
     if barrier is not None:
         # inf - inf where a trial arc's u-dot is infinite (overflow) off the barrier's range:
         # NaN, which the scan counts as a crossing (numpy's warning is not the user's)
@@ -100,17 +105,15 @@ def _margin_row(model: SpanModel, arc: Segment, c: Control, mode: int, t: float,
     per plan. A jerk, acceleration or feed arc inside its range is evaluated in floats
     (the same formulas, a tenth of the cost of the array path); its start, its end and
     passage arcs take the array path, which handles them."""
-    row = None
-    if not csj:
-        row = (_axis_arc_row(model, arc, c, mode, t, barrier) if type(arc) is AxisMotionArc
-               else _speed_arc_row(model, arc, c, mode, t, barrier))
+    row = (_axis_arc_row(model, arc, c, mode, t, barrier, csj) if type(arc) is AxisMotionArc
+           else _speed_arc_row(model, arc, c, mode, t, barrier, csj))
     if row is not None:
         return row
     sw, vi, _, _ = _margins(model, arc, c, mode, np.array([t]), barrier, csj=csj)
     return np.hstack([sw, vi])[0]
 
 
-def _axis_arc_row(model, arc, c, mode, t, barrier) -> np.ndarray | None:
+def _axis_arc_row(model, arc, c, mode, t, barrier, csj=False) -> np.ndarray | None:
     """:func:`_margin_row` on an AxisMotionArc strictly inside its range, in floats;
     None where the array path must decide (t = 0, the arc's end, x_k' = 0, passages)."""
     if type(arc) is not AxisMotionArc or not t > 0.0 or arc._passages():
@@ -128,10 +131,10 @@ def _axis_arc_row(model, arc, c, mode, t, barrier) -> np.ndarray | None:
         return None
     w = (acc - x2[k] * s * s) / x1[k]
     z = (arc.j - x3[k] * s**3 - 3 * x2[k] * s * w) / x1[k]
-    return _state_row(model, c, mode, u, s, w, z, x1, x2, x3, barrier)
+    return _state_row(model, c, mode, u, s, w, z, x1, x2, x3, barrier, csj)
 
 
-def _speed_arc_row(model, arc, c, mode, t, barrier) -> np.ndarray | None:
+def _speed_arc_row(model, arc, c, mode, t, barrier, csj=False) -> np.ndarray | None:
     """:func:`_margin_row` on a SpeedArc before its end: its state and the path's
     derivatives there as the array path finds them (``SpeedArc._state_derivs``), the
     margins in floats; None at t = 0 and at the arc's end (a breakpoint there is judged
@@ -145,12 +148,14 @@ def _speed_arc_row(model, arc, c, mode, t, barrier) -> np.ndarray | None:
     rows = d[:, 0].tolist()
     if not abs(s) < 1e100:  # s**3 of a float raises OverflowError (arrays give inf)
         return None
-    return _state_row(model, c, mode, u, s, w, z, rows[1], rows[2], rows[3], barrier)
+    return _state_row(model, c, mode, u, s, w, z, rows[1], rows[2], rows[3], barrier, csj)
 
 
-def _state_row(model, c, mode, u, s, w, z, x1, x2, x3, barrier) -> np.ndarray:
+def _state_row(model, c, mode, u, s, w, z, x1, x2, x3, barrier, csj=False) -> np.ndarray:
     """The margins of :func:`_margins` at one state (u, s, w, z) with the path's
-    derivatives x1, x2, x3 there (lists of floats), in floats."""
+    derivatives x1, x2, x3 there (lists of floats), in floats; with ``csj`` the margin to
+    the constant-speed jerk arcs last (``SpanModel.csj_speed`` in floats: math.cbrt and
+    np.cbrt are the same libm function)."""
     dim, inf = model.dim, np.inf
     J, A, eps = model.J_list, model.A_list, model.eps_slope
     sw_m, vi_m, am = [inf] * dim, [inf] * dim, []
@@ -172,6 +177,10 @@ def _state_row(model, c, mode, u, s, w, z, x1, x2, x3, barrier) -> np.ndarray:
         row.append(inf if c.kind == "V" else (model.V - feed) / model.V)
     if barrier is not None:
         row.append((barrier.s_at_one(u) - s) / model.s_scale)
+    if csj:
+        star = min((math.cbrt(J[i] / abs(x3[i])) if x3[i] != 0.0 else inf)
+                   for i in range(dim) if model.active_list[i]) if any(model.active_list) else inf
+        row.append((star - s) / star if math.isfinite(star) else inf)
     return np.array(row)
 
 
