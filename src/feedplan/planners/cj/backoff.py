@@ -16,7 +16,7 @@ from ...errors import BudgetExceededError, InfeasibleError
 from .._phase import SpanModel
 from .budget import _check_budget
 from .controls import _control_of, _starts_on_passage
-from .margins import _MARGIN_LABELS, CSJ_LABEL, FEED_LABEL, _margins
+from .margins import _MARGIN_LABELS, CSJ_LABEL, _margins
 from .numerics import _domain_edge, _minimize, _quadratic_root_settled
 from .runs import Outcome, run
 from .tolerances import GRID, SETTLED_TOL, TRACK_SKIP
@@ -108,14 +108,10 @@ def _touch_root(model: SpanModel, traj: list[Segment], out: Outcome,
         if isinstance(a, ConstantSpeedArc) and a.t_start < t_end:
             cands |= set(np.linspace(a.t_start, min(a.t_end, t_end), 13)[1:-1].tolist())
     later_t, later_v = t_end, value(t_end)
-    if t_end in memo:
-        # where the limit was crossed on a long arc, the bracket of its start is flat but
-        # near its end (the run from P reaches the limit only there): a model's guess
-        guess = None
-        if barrier is not None and out.reason == "backward trajectory":
-            guess = _landing_guess(out, barrier, traj, memo[t_end][0])
-        elif out.reason == FEED_LABEL:
-            guess = _feed_guess(model, traj, out, memo[t_end][0])
+    if barrier is not None and out.reason == "backward trajectory" and t_end in memo:
+        # where the barrier was crossed on a long arc, the bracket of its start is
+        # flat but near its end (the run from P reaches the barrier only there)
+        guess = _landing_guess(out, barrier, memo[t_end][0])
         if guess is not None and traj[0].t_start < guess:
             cands.add(guess)
     for t in sorted(cands, reverse=True):
@@ -197,10 +193,6 @@ def _run_from(model, traj, t, barrier, track=None) -> Outcome:
     """The minimal-jerk run's outcome from time ``t`` of ``traj``."""
     _, _, st = _state_on(traj, t)
     return run(model, st, t, -1, barrier, track)[1]
-
-
-def _viable(model, traj, t, barrier, track=None) -> bool:
-    return _run_from(model, traj, t, barrier, track).kind != "violation"
 
 
 def _bisect_backoff(model, traj, out, barrier, track):
@@ -359,78 +351,21 @@ def _csj_backoff(model: SpanModel, traj, out: Outcome, barrier, t_anchor: float,
     return got
 
 
-def _landing_guess(out: Outcome, barrier: LandingSet, traj: list[Segment],
-                   arcs: list[Segment]) -> float | None:
+def _landing_guess(out: Outcome, barrier: LandingSet, arcs: list[Segment]) -> float | None:
     """The back-off time P expected for a landing on the backward trajectory that the
     run crossed at ``out``: :func:`tangent_backoff` on the slopes (u-ddot) and u-jerks
     there, of the trajectory, the barrier, and the minimal-jerk run from the crossing
-    (``arcs``, the run phi made there). The trajectory is taken as a line (on the long
-    speed arcs where landings start its u-jerk is small; taking it out as the feed's
-    guess does moved a landing of the property suite from 12 to 22 steps). A sweep
-    candidate: the sweep otherwise starts the landing's bracket at the last arc's start,
-    across a long speed arc where phi is flat but near its end."""
+    (``arcs``, the run phi made there). A sweep candidate: the sweep otherwise starts
+    the landing's bracket at the last arc's start, across a long speed arc where phi is
+    flat but near its end."""
     st = out.state
     branch = barrier.branch_at(st.u, st.s)
     seg = branch.run.arc_at(st.u) if branch is not None else None
     if seg is None or not arcs:
         return None
     _, _, w_b, z_b = (float(q[0]) for q in seg.state(seg.time_at(st.u)))
-    return _guess(traj, out, arcs, w_b - st.w, z_b, own_jerk=False)
-
-
-def _feed_guess(model: SpanModel, traj: list[Segment], out: Outcome,
-                arcs: list[Segment]) -> float | None:
-    """The back-off time P expected for a touch of the feed limit that the trajectory
-    crossed at ``out``: :func:`tangent_backoff` with the limit s_V(u) = V / |r'(u)| as
-    the barrier, its slope and curvature in time along the trajectory there from the
-    path's derivatives (d s_V / dt = s_V' u-dot, d^2 s_V / dt^2 = s_V'' u-dot^2 +
-    s_V' u-ddot). From rest onto a constant s_V by one jerk arc the model is exact: P is
-    the crossing time over sqrt(2)."""
-    if model.V is None or not arcs:
-        return None
-    st = out.state
-    rates = feed_limit_rates(model.V, *model.path._derivatives_at(st.u, "right")[1:])
-    if rates is None:
-        return None
-    g1, g2 = rates
-    guess = _guess(traj, out, arcs, g1 * st.s - st.w, g2 * st.s * st.s + g1 * st.w)
-    # only on the trajectory's last arc, the one arc the model stands for (from there
-    # back, a guess of a path whose speed |r'| varies was up to 12 % off and cost runs)
-    return guess if guess is not None and guess >= traj[-1].t_start else None
-
-
-def feed_limit_rates(vmax: float, x1, x2, x3) -> tuple[float, float] | None:
-    """The first and second derivatives in u of the feed limit s_V(u) = vmax / |r'(u)|
-    from r', r'' and r''' there (sequences of floats): -vmax (r' . r'') / |r'|^3 and
-    -vmax ((r'' . r'' + r' . r''') / |r'|^3 - 3 (r' . r'')^2 / |r'|^5); None where
-    r' = 0."""
-    n2 = sum(q * q for q in x1)
-    if not n2 > 0:
-        return None
-    n3 = n2 * math.sqrt(n2)
-    p = sum(a * b for a, b in zip(x1, x2, strict=True))
-    q = sum(a * a for a in x2) + sum(a * b for a, b in zip(x1, x3, strict=True))
-    return -vmax * p / n3, -vmax * (q / n3 - 3.0 * p * p / (n3 * n2))
-
-
-def _guess(traj: list[Segment], out: Outcome, arcs: list[Segment], dw: float,
-           z_b: float, own_jerk: bool = True) -> float | None:
-    """out.t - :func:`tangent_backoff` for a barrier of slope w + dw and curvature z_b
-    in time at the crossing ``out``, relative to the trajectory. With ``own_jerk`` the
-    trajectory's u-jerk z_t there (its last arc's) is taken out of the model's parabolas:
-    a run of jerk z leaves it as one of z - z_t, the barrier curves by z_b - z_t."""
-    if not arcs:
-        return None
-    z_t = 0.0
-    if own_jerk:
-        last = traj[-1] if traj else None
-        if last is None or last.t_end != out.t:
-            return None
-        z_t = float(_arc_state(last, np.array([last.duration]))[3][0])
     z = float(_arc_state(arcs[0], np.array([0.0]))[3][0])
-    if not (math.isfinite(z_t) and math.isfinite(z)):
-        return None
-    d = tangent_backoff(dw, z_b - z_t, z - z_t)
+    d = tangent_backoff(w_b - st.w, z_b, z)
     return None if d is None else out.t - d
 
 

@@ -29,9 +29,6 @@ VSC2_LABEL = "VSC2 (breakpoint)"
 #: never a limit itself.
 CSJ_LABEL = "CSJ (constant-speed jerk arc)"
 
-#: the margin label of the feed limit (VLS3)
-FEED_LABEL = "VLS3 (feed)"
-
 #: the label prefixes of the margins a back-off search may track
 _MARGIN_LABELS = ("VLS1", "VLS2", "VLS3", "VSC2", "backward", "CSJ")
 
@@ -82,7 +79,7 @@ def _margins(model: SpanModel, arc: Segment, c: Control, mode: int, tau: np.ndar
         if c.kind == "V":
             fm = np.full_like(fm, np.inf)
         viol.append(fm[:, None])
-        vlabels.append(FEED_LABEL)
+        vlabels.append("VLS3 (feed)")
     if barrier is not None:
         # inf - inf where a trial arc's u-dot is infinite (overflow) off the barrier's range:
         # NaN, which the scan counts as a crossing (numpy's warning is not the user's)
