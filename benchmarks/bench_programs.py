@@ -202,8 +202,8 @@ def run(name: str, row: str, prog: feedplan.GcodeProgram, limits: feedplan.Limit
           f"{'ok' if check.ok else 'FAILED'} | {float(np.median(refs)):.2f} |", flush=True)
     if not check.ok:
         messages.append(f"{name}: verify: " + "; ".join(check.failures))
-    short.append(head + [f"{t_plan:.2f}", f"{c.machining:.1f}",
-                               f"{t_plan / c.machining:.3f}", "ok" if check.ok else "FAILED"])
+    short.append(head + [f"{t_plan:.2f}", f"{c.machining:.1f}", f"{t_plan / c.machining:.3f}",
+                         "ok" if check.ok else "FAILED"])
     return False
 
 

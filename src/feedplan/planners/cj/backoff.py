@@ -65,6 +65,22 @@ def _untracked(seen: list[str], labels: tuple[str, ...]) -> tuple[str, ...]:
                  if lb.startswith(_MARGIN_LABELS) and lb not in labels)
 
 
+def _phi_value(o: Outcome) -> float:
+    """phi of the back-off searches from the outcome of a run that tracks the limits
+    searched: the first local minimum's value of their margins where the run reports
+    one; raises _Undefined where the run crossed another limit first."""
+    if o.kind == "tracked":
+        return o.value
+    if o.kind in ("stall", "end"):
+        # no local minimum near the limit: the run crossed it (negative), or stays
+        # clear of it; its lowest margin then keeps phi's slope for the root finder
+        # where it is well clear (a lowest margin near 0 at the run's start is where
+        # the run leaves that limit: PHI_CLEAR, 1, as before)
+        v = float(o.value)
+        return v if v < 0 or TRACK_SKIP < v < PHI_CLEAR else PHI_CLEAR
+    raise _Undefined(o.reason)
+
+
 def _touch_root(model: SpanModel, traj: list[Segment], out: Outcome,
                 barrier: LandingSet | None, labels: tuple[str, ...], t_anchor: float | None
                 ) -> tuple[Any, list[str]]:
@@ -76,17 +92,7 @@ def _touch_root(model: SpanModel, traj: list[Segment], out: Outcome,
         if t not in memo:  # the sample and the bracket's polish share their ends
             _, _, st = _state_on(traj, t)
             memo[t] = run(model, st, t, -1, barrier, labels)
-        o = memo[t][1]
-        if o.kind == "tracked":
-            return o.value
-        if o.kind in ("stall", "end"):
-            # no local minimum near the limit: the run crossed it (negative), or stays
-            # clear of it; its lowest margin then keeps phi's slope for the root finder
-            # where it is well clear (a lowest margin near 0 at the run's start is where
-            # the run leaves that limit: PHI_CLEAR, 1, as before)
-            v = float(o.value)
-            return v if v < 0 or TRACK_SKIP < v < PHI_CLEAR else PHI_CLEAR
-        raise _Undefined(o.reason)
+        return _phi_value(memo[t][1])
 
     def value(t: float) -> float:
         try:
@@ -242,10 +248,10 @@ def _critical_root(model: SpanModel, traj: list[Segment], barrier: LandingSet | 
                    label: str, lo: float, hi: float) -> float | None:
     """The back-off time in (lo, hi) whose minimal-jerk run just touches ``label`` (the
     limit the run from ``hi`` crosses; the run from ``lo`` is viable): the root of phi,
-    the run's first local minimum of that margin with the margin relaxed (as in
-    :func:`_touch_root`), by quadratic steps. None where phi is not defined on the
-    bracket's ends (another limit crossed first), has no sign change, or is not near 0
-    at lo (a jump, no touch: more than ``TRACK_SKIP``)."""
+    the run's first local minimum of that margin with the margin relaxed
+    (:func:`_phi_value`, as in :func:`_touch_root`), by quadratic steps. None where phi
+    is not defined on the bracket's ends (another limit crossed first), has no sign
+    change, or is not near 0 at lo (a jump, no touch: more than ``TRACK_SKIP``)."""
     if not label.startswith(_MARGIN_LABELS):
         return None
     memo: dict[float, Outcome] = {}
@@ -253,13 +259,7 @@ def _critical_root(model: SpanModel, traj: list[Segment], barrier: LandingSet | 
     def phi(t: float) -> float:
         if t not in memo:
             memo[t] = _run_from(model, traj, t, barrier, (label,))
-        o = memo[t]
-        if o.kind == "tracked":
-            return o.value
-        if o.kind in ("stall", "end"):  # no local minimum near the limit (as _touch_root)
-            v = float(o.value)
-            return v if v < 0 or TRACK_SKIP < v < PHI_CLEAR else PHI_CLEAR
-        raise _Undefined(o.reason)
+        return _phi_value(memo[t])
 
     try:
         if not 0.0 < phi(lo) <= TRACK_SKIP:

@@ -175,8 +175,8 @@ def _state_row(model, c, mode, u, s, w, z, x1, x2, x3, barrier, csj=False) -> np
     if barrier is not None:
         row.append((barrier.s_at_one(u) - s) / model.s_scale)
     if csj:
-        star = min((math.cbrt(J[i] / abs(x3[i])) if x3[i] != 0.0 else inf)
-                   for i in range(dim) if model.active_list[i]) if any(model.active_list) else inf
+        star = min(((math.cbrt(J[i] / abs(x3[i])) if x3[i] != 0.0 else inf)
+                    for i in range(dim) if model.active_list[i]), default=inf)
         row.append((star - s) / star if math.isfinite(star) else inf)
     return np.array(row)
 
