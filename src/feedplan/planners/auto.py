@@ -66,10 +66,11 @@ from .driver import _guard
 #: FP_CJ's default budget per span, in construction steps (events, back-offs and
 #: bisection steps; see :func:`.cj.plan_span`). A count, so the default plan is the same
 #: on every machine. FP_CJ's quick depth takes 109 steps on Example 1 (V = 80, A = 800,
-#: J = 1e4), 171 on Example 2 (V = 100), 170 on the helix, 215 on the rose petal, 236
-#: and 318 on the two lissajous curves, all exact; the suite's other curves take
-#: 488-2,807 steps (1-9 s of CPU) and go to the optimizer under this budget (measured
-#: by benchmarks/cj_steps.py).
+#: J = 1e4), 171 on Example 2 (V = 100), 113 on the helix, 193 on the ellipse arc, 166
+#: on the rose petal, 117 and 166 on the two lissajous curves, all exact (the
+#: symmetric ones mirrored at their middle, :mod:`.cj.mirror`); the suite's other
+#: curves take 488-2,807 steps (1-7 s of CPU) and go to the optimizer under this
+#: budget (measured by benchmarks/cj_steps.py).
 DEFAULT_CJ_BUDGET = 320
 
 #: FP_CJ's search depth in this method: "quick", without the landing depth's second try

@@ -180,8 +180,16 @@ def _passages(plan: Any, labels: list[str], durs: np.ndarray,
         g = np.linspace(lo, hi, 257)
         v = plan.path.evaluate(g, 1)[:, k]
         v = np.where(np.abs(v) <= 1e-12 * np.max(np.abs(v)), 0.0, v)
-        for j in np.flatnonzero(np.sign(v[:-1]) * np.sign(v[1:]) < 0):
-            ur = float(g[j] - v[j] * (g[j + 1] - g[j]) / (v[j + 1] - v[j]))
+        # sign changes between consecutive nonzero samples: a sample on x_k' = 0 itself
+        # (a group symmetric about the passage has one in its middle) is the passage
+        nz = np.flatnonzero(v != 0.0)
+        for j, m in zip(nz[:-1], nz[1:], strict=True):
+            if np.sign(v[j]) * np.sign(v[m]) >= 0:
+                continue
+            if m > j + 1:
+                ur = float(0.5 * (g[j + 1] + g[m - 1]))
+            else:
+                ur = float(g[j] - v[j] * (g[m] - g[j]) / (v[m] - v[j]))
             if not lo + 1e-6 * (hi - lo) < ur < hi - 1e-6 * (hi - lo):
                 continue  # the group starts or ends on the passage: not inside it
             t_in = float(plan.t_at(ur)) - float(plan.t_at(lo))

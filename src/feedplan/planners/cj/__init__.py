@@ -35,6 +35,9 @@ concrete):
    P-Q is the connection of step 5 and the plan follows that trajectory to the end.
    Axis switches at CASS crossings happen inside runs, so connections that cross a
    CASS change axis at each crossing.
+   On a span that is its own mirror image (:mod:`.mirror`) the forward pass stops
+   where it passes the middle with u-ddot = 0, and the plan is the trajectory up to
+   there and its mirror image.
 3. The assembled plan is checked against every limit on a dense grid of the
    closed forms; a violation raises ``InfeasibleError`` rather than returning.
 
@@ -53,6 +56,8 @@ The construction's rooms, from the bottom up (each imports only those above it):
 * :mod:`.touch`, :mod:`.backoff`, :mod:`.passage`, :mod:`.landing`: step 2.3's
   back-off (a touch located and checked, the searches for it, VSC1 passages) and
   step 5's connection.
+* :mod:`.mirror`: a span that is its own mirror image, planned as the forward pass
+  to its middle and its mirror image.
 * :mod:`.greedy`: the pass (:func:`greedy_pass`).
 * :mod:`.line` and :mod:`.check`: the closed-form S-curve of a straight span; the
   final check of a span plan.
@@ -82,6 +87,7 @@ from .greedy import greedy_pass
 from .landing import _land
 from .line import _line_span
 from .margins import CSJ_LABEL, VSC2_LABEL
+from .mirror import mirrored_plan, span_mirror
 from .numerics import _poly_roots
 from .runs import Outcome, run
 from .trajectory import Branch, LandingSet, Trajectory, _merge, cut
@@ -224,9 +230,16 @@ def _plan_span(path: Path, limits: Limits, u_a: float, u_b: float, depth: str,
     # only the first run, from rest, bounds the forward trajectory (a state above it
     # cannot come to rest at u_b); the later ones are landing targets
     barrier = LandingSet(every.branches[:1])
+    mirror = span_mirror(model)
     forward, how = greedy_pass(model, barrier, thorough=thorough,
                                landing=every if thorough or len(every.branches) > 1 else None,
-                               fallbacks=fallbacks)
+                               fallbacks=fallbacks, mirror=mirror)
+    if how == "mirrored":
+        assert mirror is not None  # (the pass mirrors only where the span has one)
+        segs = _merge(mirrored_plan(model, mirror, forward))
+        _final_check(model, segs)
+        return segs, {"forward": forward, "backward": segs[len(_merge(forward)):],
+                      "mirrored": True}
     if how != "landed":
         raise InfeasibleError("FP_CJ: the forward trajectory never met the backward one",
                               step="connection", u=u_b)
@@ -237,5 +250,5 @@ def _plan_span(path: Path, limits: Limits, u_a: float, u_b: float, depth: str,
                               f"trajectory", step="connection", u=q.u)
     segs = _merge(_land(forward, branch.arcs))
     _final_check(model, segs)
-    diagnostics = {"forward": forward, "backward": branch.arcs}
+    diagnostics = {"forward": forward, "backward": branch.arcs, "mirrored": False}
     return segs, diagnostics

@@ -14,6 +14,7 @@ from .._phase import Control, SpanModel
 from .backoff import _bisect_backoff, _csj_backoff, _touch_backoff, _touch_point
 from .budget import _check_budget
 from .landing import _landing_backoff, _on_barrier
+from .mirror import SpanMirror, mirror_half
 from .passage import _vsc1_passage
 from .runs import run
 from .tolerances import MAX_BACKOFFS, TOUCH_TOL
@@ -22,7 +23,7 @@ from .trajectory import LandingSet, _end_time, _truncate, cut
 
 def greedy_pass(model: SpanModel, barrier: LandingSet | None = None, partial: bool = False,
                 landing: LandingSet | None = None, thorough: bool = False,
-                fallbacks: list[float] | None = None):
+                fallbacks: list[float] | None = None, mirror: SpanMirror | None = None):
     """Steps 1-3 of FP_CJ from (u_a, 0, 0); with a barrier, step 5 as well.
 
     Returns (arcs, how) where how is 'end' (the span end was reached) or 'landed' (the
@@ -32,9 +33,12 @@ def greedy_pass(model: SpanModel, barrier: LandingSet | None = None, partial: bo
     a case the construction cannot resolve ends the pass there (how = 'partial').
     ``fallbacks``, when given, receives the u of every back-off that found no touch,
     landing or passage and took the latest viable point instead (bisection).
+    With ``mirror`` (a span that is its own mirror image, :mod:`.mirror`), it returns
+    (arcs up to the middle, 'mirrored') as soon as the trajectory passes the middle
+    with u-ddot = 0 there (:func:`.mirror.mirror_half`).
     """
     if not partial:
-        return _greedy_pass(model, barrier, None, landing, thorough, fallbacks)
+        return _greedy_pass(model, barrier, None, landing, thorough, fallbacks, mirror)
     branches: list[tuple[list[Segment], int]] = []
     try:
         _, how = _greedy_pass(model, barrier, branches, landing, thorough, fallbacks)
@@ -48,7 +52,7 @@ def greedy_pass(model: SpanModel, barrier: LandingSet | None = None, partial: bo
 def _greedy_pass(model: SpanModel, barrier: LandingSet | None,
                  branches: list[tuple[list[Segment], int]] | None,
                  landing: LandingSet | None = None, thorough: bool = False,
-                 fallbacks: list[float] | None = None):
+                 fallbacks: list[float] | None = None, mirror: SpanMirror | None = None):
     traj: list[Segment] = []
     st, t = State(model.u_a, 0.0, 0.0), 0.0
     last_q = -np.inf
@@ -62,6 +66,9 @@ def _greedy_pass(model: SpanModel, barrier: LandingSet | None,
         traj += arcs
         if branches is not None and arcs:
             branches.append((list(traj), len(arcs)))
+        half = None if mirror is None else mirror_half(model, traj, mirror)
+        if half is not None:
+            return half, "mirrored"
         if out.kind == "end":
             return traj, "end"
         if out.kind == "stall" and retry is not None and model.csj_arcs:
