@@ -70,8 +70,12 @@ from .driver import _guard
 #: on the rose petal, 117 and 166 on the two lissajous curves, all exact (the
 #: symmetric ones mirrored at their middle, :mod:`.cj.mirror`); the suite's other
 #: curves take 488-2,807 steps (1-7 s of CPU) and go to the optimizer under this
-#: budget (measured by benchmarks/cj_steps.py).
-DEFAULT_CJ_BUDGET = 320
+#: budget (measured by benchmarks/cj_steps.py). On 200 problems of the property suite
+#: (``problems(with_jerk=True)``, derandomized, FP_CJ without a budget) it resolved
+#: 120 spans within 240 steps, 122 within 320 (the two more with fallbacks, where the
+#: optimizer runs anyway) and 156 in all; 78 of the 200 spent the whole budget before
+#: going to the optimizer, so each step of the budget is paid there.
+DEFAULT_CJ_BUDGET = 240
 
 #: FP_CJ's search depth in this method: "quick", without the landing depth's second try
 #: where the quick depth fell back on a back-off point (see :func:`.cj.plan_span`), since
