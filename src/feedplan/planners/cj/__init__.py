@@ -129,7 +129,9 @@ def plan_span(path: Path, limits: Limits, u_a: float, u_b: float, search: str = 
     whose plan is returned (``"straight"``, ``"quick"``, ``"landing"`` or
     ``"thorough"``) and ``fallbacks``: how many times the quick depth's forward pass fell
     back on the latest viable back-off point (0: the greedy construction resolved
-    without one; None after the thorough depth).
+    without one; None after the thorough depth) and ``mirrored`` (True where the span is
+    its own mirror image and the plan is the forward pass to its middle and the mirror
+    image of that half, :mod:`.mirror`).
 
     ``budget`` (default None: none) bounds the construction's steps (events of a run,
     back-offs and bisection steps; one step costs about 1-5 ms of CPU on the benchmark
@@ -167,7 +169,7 @@ def _plan_span_depths(path: Path, limits: Limits, u_a: float, u_b: float, search
     line = straight_span(path, u_a, u_b)
     if line is not None:
         segs, diag = _line_span(path, limits, u_a, u_b, line)
-        return segs, {**diag, "depth": "straight", "fallbacks": 0}
+        return segs, {**diag, "depth": "straight", "fallbacks": 0, "mirrored": False}
     fallbacks: list[float] = []
     left = _STEPS_LEFT.get()  # (None: no budget)
     before = left[0] if left is not None else 0
