@@ -5,9 +5,8 @@ S P r(u) + c with S a diagonal of signs and P a permutation of axes whose bounds
 equal (an arc or helix whose middle lies on an axis or, with x and y swapped, on a
 diagonal from its centre, such as a helix's quarter turn from an axis; an ellipse's
 half, a lissajous curve, a symmetric B-spline), every bound holds for a time law
-exactly when it holds for its
-mirror image u~(t) = u_a + u_b - u(T - t) (the bounds are per axis and blind to the
-axis's sign). So where the forward pass reaches the middle u_m with u-ddot = 0, the
+exactly when it holds for its mirror image u~(t) = u_a + u_b - u(T - t) (the bounds
+are per axis and blind to the axis's sign). So where the forward pass reaches the middle u_m with u-ddot = 0, the
 trajectory up to there followed by its mirror image is a plan: u and u-dot are
 continuous at u_m by construction, u-ddot changes sign there (so it must be 0), and
 the third derivative is equal on both sides. Its second half is the first one's
