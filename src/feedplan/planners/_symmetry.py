@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 
 from ..arcs import AxisMotionArc, ConstantSpeedArc, Segment, SpeedArc
+from ..limits import axis_name
 from ._reverse import unreverse
 from ._view import SpanView
 
@@ -122,13 +123,32 @@ def apply(sym: Symmetry, segments: list[Segment], path: Any) -> list[Segment] | 
     out = []
     for g in segments:
         axis = getattr(g, "axis", None)
-        if isinstance(g, AxisMotionArc):
-            s, c = sym.signs[g.axis], float(sym.offset[g.axis])
-            g = replace(g, x0=s * g.x0 + c, v0=s * g.v0, a0=s * g.a0, j=s * g.j)
+        if axis is None:
+            out.append(carry_segment(g, path))
         else:
-            g = replace(g)
-        if axis is not None and sym.signs[axis] < 0 and g.control[:1] in ("+", "-"):
-            g.control = ("-" if g.control[0] == "+" else "+") + g.control[1:]
-        g.path = path
-        out.append(g)
+            out.append(carry_segment(g, path, None, sym.signs[axis], float(sym.offset[axis])))
     return out
+
+
+def carry_segment(g: Segment, path: Any, axis: int | None = None, sign: float = 1.0,
+                  offset: float = 0.0) -> Segment:
+    """A copy of segment ``g`` on ``path``; the axis it holds (an AxisMotionArc's or a
+    ConstantSpeedArc's) becomes ``axis`` (None: the same one) at ``sign`` times its
+    position plus ``offset``: the closed form mirrored, the label's axis renamed and its
+    sign flipped where ``sign`` < 0."""
+    if isinstance(g, AxisMotionArc | ConstantSpeedArc):
+        held, to = g.axis, g.axis if axis is None else axis
+        if isinstance(g, AxisMotionArc):
+            g = replace(g, axis=to, x0=sign * g.x0 + offset, v0=sign * g.v0,
+                        a0=sign * g.a0, j=sign * g.j)
+        else:
+            g = replace(g, axis=to)
+        if g.control[:1] in ("+", "-"):
+            if sign < 0:
+                g.control = ("-" if g.control[0] == "+" else "+") + g.control[1:]
+            if to != held:
+                g.control = g.control[:2] + axis_name(to)
+    else:
+        g = replace(g)
+    g.path = path
+    return g

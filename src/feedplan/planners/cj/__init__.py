@@ -87,7 +87,7 @@ from .greedy import greedy_pass
 from .landing import _land
 from .line import _line_span
 from .margins import CSJ_LABEL, VSC2_LABEL
-from .mirror import mirrored_plan, span_mirror
+from .mirror import mirror_image, span_mirror
 from .numerics import _poly_roots
 from .runs import Outcome, run
 from .trajectory import Branch, LandingSet, Trajectory, _merge, cut
@@ -238,10 +238,10 @@ def _plan_span(path: Path, limits: Limits, u_a: float, u_b: float, depth: str,
                                fallbacks=fallbacks, mirror=mirror)
     if how == "mirrored":
         assert mirror is not None  # (the pass mirrors only where the span has one)
-        segs = _merge(mirrored_plan(model, mirror, forward))
+        second = mirror_image(model, mirror, forward)
+        segs = _merge(forward + second)
         _final_check(model, segs)
-        return segs, {"forward": forward, "backward": segs[len(_merge(forward)):],
-                      "mirrored": True}
+        return segs, {"forward": forward, "backward": _merge(second), "mirrored": True}
     if how != "landed":
         raise InfeasibleError("FP_CJ: the forward trajectory never met the backward one",
                               step="connection", u=u_b)

@@ -6,12 +6,13 @@ equal (an arc or helix whose middle lies on an axis or, with x and y swapped, on
 diagonal from its centre, such as a helix's quarter turn from an axis; an ellipse's
 half, a lissajous curve, a symmetric B-spline), every bound holds for a time law
 exactly when it holds for its mirror image u~(t) = u_a + u_b - u(T - t) (the bounds
-are per axis and blind to the axis's sign). So where the forward pass reaches the middle u_m with u-ddot = 0, the
-trajectory up to there followed by its mirror image is a plan: u and u-dot are
-continuous at u_m by construction, u-ddot changes sign there (so it must be 0), and
-the third derivative is equal on both sides. Its second half is the first one's
-closed forms mirrored (no second half of the forward pass, no landing search), and
-the whole is checked as every plan is (:func:`.check._final_check`).
+are per axis and blind to the axis's sign). So where the forward pass reaches the
+middle u_m with u-ddot = 0, the trajectory up to there followed by its mirror image is
+a plan: u and u-dot are continuous at u_m by construction, u-ddot changes sign there
+(so it must be 0), and the third derivative is equal on both sides. Its second half
+is the first one's closed forms mirrored (no second half of the forward pass, no
+landing search), and the whole is checked as every plan is
+(:func:`.check._final_check`).
 
 The time-optimal plan of such a span is its own mirror image, so nothing is lost: on
 the benchmark suite's symmetric curves where the greedy construction resolves
@@ -23,14 +24,14 @@ mirrored plan is the optimum (1.2889 s, T* 1.288923 s).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 
 from ...arcs import AxisMotionArc, ConstantSpeedArc, Segment, SpeedArc
-from ...limits import axis_name
 from .._phase import SpanModel
 from .._reverse import ReversedPath, unreverse
+from .._symmetry import carry_segment
 from .trajectory import _arc_state, _truncate
 
 #: Gauss-Legendre nodes on [0, 1] sampled in every cell between breakpoints (symmetric
@@ -107,16 +108,15 @@ def mirror_half(model: SpanModel, traj: list[Segment], mirror: SpanMirror
     return half
 
 
-def mirrored_plan(model: SpanModel, mirror: SpanMirror, half: list[Segment]) -> list[Segment]:
-    """``half`` (from rest at u_a to the middle) followed by its mirror image (from the
-    middle to rest at u_b): the mirror's closed forms are the half's, carried onto the
-    reversed path by the symmetry and mapped back to forward time."""
+def mirror_image(model: SpanModel, mirror: SpanMirror, half: list[Segment]) -> list[Segment]:
+    """The mirror image of ``half`` (from rest at u_a to the middle): the plan's second
+    half, from the middle to rest at u_b. Its closed forms are the half's, carried onto
+    the reversed path by the symmetry and mapped back to forward time."""
     rev = ReversedPath(model.path, model.u_a, model.u_b)
     inverse = {m: k for k, m in enumerate(mirror.perm)}
     on_rev = [_carried(g, rev, mirror, inverse) for g in half]
     t_m = half[-1].t_end
-    second = [g.shifted(t_m) for g in unreverse(on_rev, model.path, model.u_a, model.u_b)]
-    return half + second
+    return [g.shifted(t_m) for g in unreverse(on_rev, model.path, model.u_a, model.u_b)]
 
 
 def _carried(g: Segment, rev: ReversedPath, mirror: SpanMirror,
@@ -124,14 +124,7 @@ def _carried(g: Segment, rev: ReversedPath, mirror: SpanMirror,
     """Segment ``g`` of the path as the same time law on the reversed path: axis m of
     the path is axis k = inverse[m] of the reversed one, times signs[k], plus offset[k]."""
     if isinstance(g, SpeedArc):
-        return replace(g, path=rev)
+        return carry_segment(g, rev)
     assert isinstance(g, AxisMotionArc | ConstantSpeedArc)  # (mirror_half checked)
     k = inverse[g.axis]
-    s = mirror.signs[k]
-    label = g.control
-    sign = label[0] if s > 0 else ("-" if label[0] == "+" else "+")
-    label = f"{sign}{label[1]}{axis_name(k)}"
-    if isinstance(g, ConstantSpeedArc):
-        return replace(g, path=rev, control=label, axis=k)
-    return replace(g, path=rev, control=label, axis=k, x0=s * g.x0 + mirror.offset[k],
-                   v0=s * g.v0, a0=s * g.a0, j=s * g.j)
+    return carry_segment(g, rev, k, mirror.signs[k], mirror.offset[k])
