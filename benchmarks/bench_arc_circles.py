@@ -5,7 +5,8 @@ The SketchUcam-like case of issue 23: ``--circles`` circles of radius 3, 3.5, ..
 arcs have slightly different centres: the joints are not C2), a plunge before and a
 rapid retract after each, at the feed ``--feed`` [mm/min]. Read as written (G64 P0.01:
 no stop inside a circle) and with ``exact_stop=True`` (a stop at every joint), planned by
-the default method (V = 100 mm/s, A = 1000 mm/s^2, J = 2e4 mm/s^3, one process); prints
+the default method (V = 100 mm/s, A = 1000 mm/s^2, J = 2e4 mm/s^3, one process, after
+an untimed warm-up of both readings on one circle); prints
 per reading the arcs, the stops, the plan's total and machining time and the planning
 CPU time, and the ratios of the two readings.
 
@@ -43,6 +44,9 @@ def main() -> None:
     args = ap.parse_args()
     text = program(args.feed, args.circles)
     limits = fp.Limits(vmax=100, amax=1000, jmax=2e4)
+    for exact in (False, True):  # warm-up, not timed: the planners' first imports
+        fp.plan(fp.read_gcode(program(args.feed, 1), exact_stop=exact), limits, workers=1,
+                progress=False)
     rows = {}
     for exact in (False, True):
         prog = fp.read_gcode(text, exact_stop=exact)

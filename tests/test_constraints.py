@@ -146,3 +146,48 @@ def test_the_piece_feed_cap_bound_takes_the_smaller_cap_at_a_joint():
     cap = np.where(u <= 0.5, 30.0, 60.0)  # the joint at u = 0.5 keeps both caps
     np.testing.assert_allclose(PieceFeedCapBound().ratios(capped, kin), feed / cap,
                                rtol=1e-12, atol=1e-15)
+
+
+def _first_violation_one_segment_at_a_time(path, segments, constraints):
+    """The reference: each segment alone, its own ``state`` at the check's samples,
+    the first failing check of the first failing segment, as (text, u)."""
+    from feedplan.checks import SAMPLES_MAX, SAMPLES_MIN, SAMPLES_PER_SPAN
+    from feedplan.tolerances import GUARD_RTOL
+    u_a, u_b = segments[0].u_start, segments[-1].u_end
+    for g in segments:
+        if g.duration <= 0:
+            continue
+        n = int(np.clip(SAMPLES_PER_SPAN * (g.u_end - g.u_start) / (u_b - u_a),
+                        SAMPLES_MIN, SAMPLES_MAX))
+        u, s, w, z = g.state(g.t_start + g.duration * np.linspace(1e-4, 1 - 1e-4, n))
+        kin = SampleKinematics.of(path, u, s, w, z)
+        for c in constraints:
+            worst = float(np.nanmax(c.ratios(path, kin)))
+            if worst > 1 + GUARD_RTOL:
+                return c.name, g.u_start, worst
+    return None
+
+
+@pytest.mark.parametrize("method", ["cj", "ca", "lp"])
+def test_the_batched_check_reports_the_violation_a_segment_by_segment_check_meets_first(
+        method):
+    """find_violation evaluates every segment's samples in one batch; the violation it
+    reports (bound, segment, ratio) is the one a loop over the segments, each on its own
+    closed form, meets first: with a bound broken on several segments, and with two
+    bounds broken where the second is met earlier in time."""
+    from feedplan.checks import find_violation
+    plan = fp.plan(PATH, LIMITS, method=method)
+    _, feed, *_ = _chain_rule(PATH, plan)
+    cases = [[PartFeedBound(0.5 * feed.max())],
+             [PartFeedBound(0.5 * feed.max()), FeedBound(0.3 * feed.max())],
+             [AccelerationBound(np.array([400.0, 400.0])), FeedBound(0.3 * feed.max())],
+             [FeedBound(2 * feed.max())]]
+    for bounds in cases:
+        ref = _first_violation_one_segment_at_a_time(PATH, plan.segments, bounds)
+        got = find_violation(PATH, plan.segments, bounds, 0.0, 1.0)
+        if ref is None:
+            assert got is None
+            continue
+        name, u, worst = ref
+        assert got is not None and got.u == u
+        assert got.why.startswith(f"{name} reaches {worst:.6g} x its bound")

@@ -1,4 +1,4 @@
-"""The corner look-ahead on chains of lines and blends (``feedplan.planners.lookahead``).
+"""The corner look-ahead on chains of lines, arcs and blends (``feedplan.planners.lookahead``).
 
 References that share no code with the construction: a fine numerical double integral
 of each ramp's jerk, the classical rest-to-rest S-curve of ``_scurve`` (the same motion
@@ -15,6 +15,7 @@ import pytest
 import feedplan as fp
 from feedplan.arcs import segment_from_dict
 from feedplan.errors import InvalidInputError
+from feedplan.planners import auto as auto_module
 from feedplan.planners import lookahead as la
 from feedplan.planners._cubic_law import CubicArc
 from feedplan.planners._scurve import scurve_phases
@@ -128,14 +129,89 @@ def test_chains_of_short_blends_keep_every_limit():
         assert fp.verify(plan).ok
 
 
-def test_a_chain_with_an_arc_is_left_to_the_optimizer():
-    prog = fp.read_gcode("G21 G90 G64 P0.05\nG0 X0 Y0\nG1 X10 F3000\nG3 X15 Y5 I0 J5\n"
-                         "G1 Y12\nM2\n")
-    view = SpanView(prog, 0.0, 1.0)
-    assert any(isinstance(p, fp.Arc | fp.Helix) for p in view.pieces)
-    assert not la.applies(view, 0.0, 1.0)
-    plan = fp.plan(prog, LIM)
-    assert "lookahead" not in [d["construction"] for d in plan.diagnostics["spans"]]
+def _circles(feed: int, circles: int = 1) -> fp.GcodeProgram:
+    """SketchUcam-like circles: 12 R-word arcs each, end points to 4 decimals (the
+    joints a hundredth of a millimetre off tangency: blended under G64 P0.01)."""
+    lines = ["G21 G90 G64 P0.01"]
+    for c in range(circles):
+        r = 3.0 + 0.5 * c
+        lines += [f"G0 X{30 + r:.4f} Y30 Z1", f"G1 Z-1 F{feed}"]
+        for k in range(1, 13):
+            a = 2 * np.pi * k / 12
+            lines.append(f"G3 X{30 + r * np.cos(a):.4f} Y{30 + r * np.sin(a):.4f} R{r:.4f}")
+        lines.append("G0 Z1")
+    return fp.read_gcode("\n".join(lines + ["M2"]) + "\n")
+
+
+@pytest.mark.parametrize("text", [
+    "G21 G90 G64 P0.05\nG0 X0 Y0\nG1 X10 F3000\nG3 X15 Y5 I0 J5\nG1 Y12\nM2\n",
+    # a helix about z between two lines
+    "G21 G90 G64 P0.05\nG0 X0 Y0 Z0\nG1 X10 F1200\nG3 X10 Y8 Z-2 I0 J4\nG1 X0\nM2\n"])
+def test_arc_ramp_bounds_hold_on_every_motion_they_allow(text):
+    """The bounds of ``arc_bounds`` against the axis motion itself: on a grid of points
+    of each arc or helix and of every (x-dot, x-ddot, x-dddot) with 0 <= x-dot <= v,
+    |x-ddot| <= a, |x-dddot| = j, the per-axis acceleration r2 x-dot^2 + r1 x-ddot and
+    jerk r3 x-dot^3 + 3 r2 x-dot x-ddot + r1 x-dddot (r1, r2, r3: the path's own
+    derivatives in the view's parameter) keep every bound (axes with different bounds),
+    and come within 5 % of the tightest one somewhere (the bounds are not loose)."""
+    lim = fp.Limits(vmax=100.0, amax=(1000.0, 800.0, 300.0), jmax=(2e4, 1.5e4, 5e3))
+    view = SpanView(fp.read_gcode(text), 0.0, 1.0)
+    arcs = [i for i, p in enumerate(view.pieces) if isinstance(p, fp.Arc | fp.Helix)]
+    assert arcs
+    v, a, j, *_ = la.arc_bounds(view, lim, arcs)
+    A, J = np.array(lim.amax), np.array(lim.jmax)
+    e = view._x_edges
+    for m, i in enumerate(arcs):
+        x = np.linspace(e[i], e[i + 1], 64)[1:-1]
+        d = view.derivatives(x)
+        grid = np.meshgrid(np.linspace(0.0, v[m], 9), np.linspace(-a[m], a[m], 9),
+                           np.array([-j[m], j[m]]), indexing="ij")
+        s1, s2, s3 = (g.ravel()[None, :, None] for g in grid)
+        r1, r2, r3 = (d[k][:, None, :] for k in (1, 2, 3))
+        acc = r2 * s1**2 + r1 * s2
+        jerk = r3 * s1**3 + 3 * r2 * s1 * s2 + r1 * s3
+        ra = np.max(np.abs(acc).reshape(-1, 3) / A, axis=0)
+        rj = np.max(np.abs(jerk).reshape(-1, 3) / J, axis=0)
+        assert np.all(ra <= 1 + 1e-12) and np.all(rj <= 1 + 1e-12)
+        assert max(ra.max(), rj.max()) > 0.95
+
+
+def test_sketchucam_like_circles_plan_by_look_ahead_without_a_stop_inside():
+    """Each circle (plunge, its blend, 12 arcs and 11 blends) is one span, planned by the
+    look-ahead (the arcs are ramp pieces), faster than the optimizer's plan of the same
+    span (its time, not shared code, is the reference) and verified."""
+    prog = _circles(600, 2)
+    plan = fp.plan(prog, LIM, workers=1, progress=False)
+    chains = [d for d in plan.diagnostics["spans"] if d.get("arcs", 0) > 0]
+    assert len(chains) == 2
+    for d in chains:
+        assert d["construction"] == "lookahead" and d["arcs"] == 12 and d["lines"] == 1
+        assert 0.0 <= d["arc_gap"] <= auto_module.LOOKAHEAD_ARC_GAP
+    assert fp.verify(plan).ok
+    other = fp.plan(prog, LIM, workers=1, progress=False, lookahead=False)
+    starts = [d["u_start"] for d in chains]
+    assert [d["construction"] for d in other.diagnostics["spans"]
+            if d["u_start"] in starts] == ["lp", "lp"]
+    assert plan.total_time < other.total_time
+
+
+def test_fast_arcs_run_the_optimizer_too():
+    """At 3000 mm/min the arcs' bounds cost the look-ahead much (its top speed is near
+    what a 3 mm circle allows): the optimizer runs as well and the faster plan is kept,
+    with both times in the diagnostics."""
+    plan = fp.plan(_circles(3000), LIM, workers=1, progress=False)
+    (d,) = [d for d in plan.diagnostics["spans"] if d.get("time_lookahead") is not None]
+    gap = d["arc_gap"] if d["construction"] == "lookahead" else d["lookahead_arc_gap"]
+    assert gap > auto_module.LOOKAHEAD_ARC_GAP
+    assert d["time_lp"] is not None and d["time_lookahead"] is not None
+    t = d["time_lookahead"] if d["construction"] == "lookahead" else d["time_lp"]
+    assert t == min(d["time_lp"], d["time_lookahead"])
+    assert fp.verify(plan).ok
+
+
+def test_a_chain_of_lines_has_no_arc_gap():
+    _, diag = la.plan_span(SpanView(_corner(), 0.0, 1.0), LIM)
+    assert diag["arcs"] == 0 and diag["arc_gap"] == 0.0
 
 
 def test_bad_lookahead_option_raises():

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ._batched.table import SegmentTable
 from .constraints import Constraint
 from .errors import InfeasibleError
 from .kinematics import SampleKinematics
@@ -46,29 +47,54 @@ def find_violation(path: Path, segments: Sequence, constraints: Sequence[Constra
     """The first violation on ``segments`` (a plan of [u_a, u_b] on ``path``) of u
     increasing or of one of ``constraints`` (in their order), or None.
 
+    Every segment's samples are evaluated in one batch (the segments' closed forms by
+    :class:`~feedplan._batched.table.SegmentTable`, the path's derivatives and each
+    bound's ratios once); the segments are then judged in time order, each on u first
+    and then on the bounds in their order, so the violation reported is the first one a
+    segment-by-segment check meets.
+
     ``to_u`` maps ``path``'s parameter to the one the text reports (a span view's to
     its program's).
     """
     U = to_u or (lambda x: x)
-    for g in segments:
-        if g.duration <= 0:
-            continue
+    live = [g for g in segments if g.duration > 0]
+    if not live:
+        return None
+    times = []
+    for g in live:
         frac = abs(g.u_end - g.u_start) / max(u_b - u_a, 1e-300)
         n = int(np.clip(SAMPLES_PER_SPAN * frac, SAMPLES_MIN, SAMPLES_MAX))
-        tt = g.t_start + g.duration * np.linspace(1e-4, 1 - 1e-4, n)
-        u, sd, w, z = g.state(tt)
-        if np.any(np.diff(u) < -1e-12):
-            return Violation(f"u decreases inside {g.control}", g.u_start)
-        with np.errstate(invalid="ignore", over="ignore"):
-            kin = SampleKinematics.of(path, u, sd, w, z)
-            for c in constraints:
-                r = c.ratios(path, kin)
-                worst = float(np.nanmax(r)) if np.any(np.isfinite(r)) else np.inf
-                if not np.isfinite(worst) or worst > 1 + GUARD_RTOL:
-                    return Violation(
-                        f"{c.name} reaches {worst:.6g} x its bound on {g.control} at u in "
-                        f"[{U(g.u_start):.6g}, {U(g.u_end):.6g}]", g.u_start)
-    return None
+        times.append(g.t_start + g.duration * np.linspace(1e-4, 1 - 1e-4, n))
+    counts = np.array([t.size for t in times])
+    starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
+    idx = np.repeat(np.arange(len(live)), counts)
+    u, sd, w, z = SegmentTable(live).state(idx, np.concatenate(times))
+    step = np.diff(u)
+    step[starts[1:] - 1] = 0.0  # (between two segments)
+    decreasing = np.zeros(len(live), dtype=bool)
+    decreasing[idx[1:][step < -1e-12]] = True
+    worst = []
+    with np.errstate(invalid="ignore", over="ignore"):
+        kin = SampleKinematics.of(path, u, sd, w, z)
+        for c in constraints:
+            r = np.asarray(c.ratios(path, kin), dtype=float)
+            m = np.fmax.reduceat(r, starts)  # NaN where a segment has no finite ratio
+            worst.append(np.where(np.isnan(m), np.inf, m))
+    bad = decreasing.copy()
+    for m in worst:
+        bad |= ~np.isfinite(m) | (m > 1 + GUARD_RTOL)
+    if not bad.any():
+        return None
+    i = int(np.argmax(bad))
+    g = live[i]
+    if decreasing[i]:
+        return Violation(f"u decreases inside {g.control}", g.u_start)
+    for c, m in zip(constraints, worst, strict=True):
+        if not np.isfinite(m[i]) or m[i] > 1 + GUARD_RTOL:
+            return Violation(
+                f"{c.name} reaches {m[i]:.6g} x its bound on {g.control} at u in "
+                f"[{U(g.u_start):.6g}, {U(g.u_end):.6g}]", g.u_start)
+    raise AssertionError("unreachable: a segment marked bad breaks no check")
 
 
 def check_segments(path: Path, segments: Sequence, constraints: Sequence[Constraint],

@@ -113,6 +113,11 @@ class _Circular(_ConstantSpeed):
         self.breakpoints = np.empty(0)
         self._speed = float(np.hypot(radius * dtheta, rise))
 
+    def circle_terms(self) -> tuple[float, float, float, tuple[int, ...]]:
+        """(radius R [mm], sweep dtheta [rad], rise [mm], axes): theta = a0 + dtheta u on
+        the circle in axes[0], axes[1], and ``rise * u`` along axes[2] (where given)."""
+        return self._R, self._dth, self._rise, self._axes
+
     def congruence_key(self) -> tuple[Any, ...]:
         # (the centre is the translation; the derivatives are R, theta's law, the rise)
         return (type(self).__name__, self.dim, self._R, self._a0, self._dth, self._axes,

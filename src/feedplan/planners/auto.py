@@ -27,14 +27,17 @@ optimizer fails on a chain: on pcb2gcode's program it had been, on 52 chains of 
 pieces, and resolved none (85 s of the program's 394 s of planning); the driver splits
 such a chain at a joint instead and plans its parts.
 
-On a chain of lines whose corners are quintic blends, with lines at both ends
-(pcb2gcode's traces, most G64 chains of CAM programs; not a chain with an arc or a
-helix, :data:`.lookahead.BLEND_DEGREE`), the corner look-ahead
-(:mod:`.lookahead`: S-curves on the lines, a constant speed through each corner) plans
-first, in closed form; where its plan passes the final guard neither FP_CJ nor the
-optimizer runs (``lookahead=False``: the optimizer plans such chains too). On
-pcb2gcode's chains it took 1/20 of the optimizer's CPU, and its plans were between
-7 % faster and 4 % slower than the optimizer's (``benchmarks/REPORT.md``).
+On a chain of lines, arcs and helices whose corners are quintic blends, with a line,
+an arc or a helix at both ends (pcb2gcode's traces, most G64 chains of CAM programs,
+SketchUcam's circles of R-word arcs), the corner look-ahead (:mod:`.lookahead`:
+S-curves on the lines and arcs, a constant speed through each corner) plans first, in
+closed form; where its plan passes the final guard neither FP_CJ nor the optimizer runs
+(``lookahead=False``: the optimizer plans such chains too). On pcb2gcode's chains it
+took 1/20 of the optimizer's CPU, and its plans were between 7 % faster and 4 % slower
+than the optimizer's (``benchmarks/REPORT.md``). On an arc its ramps keep bounds that
+hold for any speed up to the arc's top one; where that costs the plan more than
+``LOOKAHEAD_ARC_GAP`` (its ``arc_gap``: fast arcs of small radius), the optimizer runs
+as well and the faster plan is kept (``time_lookahead`` and ``time_lp`` both given).
 
 Speed caps besides vmax (per-axis velocity, chord error, per-piece feed caps): FP_CJ
 takes them only where they are one constant feed bound (a straight span, or equal
@@ -89,6 +92,12 @@ DEFAULT_SEARCH = "quick"
 #: (see the module's docstring); None: every span
 DEFAULT_CJ_MAX_PIECES = 1
 
+#: the look-ahead's plan of a chain with arcs or helices is kept without running the
+#: optimizer where its ``arc_gap`` (:func:`.lookahead.plan_span`: the time its arcs'
+#: conservative bounds cost) is at most this; above, the optimizer runs too and the
+#: faster plan is kept
+LOOKAHEAD_ARC_GAP = 2e-3
+
 #: options of this method besides the optimizer's (:data:`.lp.OPTIONS`)
 OPTIONS = ("cj_budget", "cj_max_pieces", "search", "lookahead", "compare")
 
@@ -115,9 +124,10 @@ def plan_span(path: Path, limits: Limits, u_a: float, u_b: float,
         resolved the span without a fallback (module docstring); True: it runs beside
         FP_CJ on every curved span, and the faster plan is kept.
     lookahead : bool, optional
-        True (default): a chain of lines and corners (:func:`.lookahead.applies`) is
-        planned by the corner look-ahead where its plan passes the final guard; False:
-        by FP_CJ and the optimizer as every other span.
+        True (default): a chain of lines, arcs and corners (:func:`.lookahead.applies`)
+        is planned by the corner look-ahead where its plan passes the final guard (and
+        the optimizer's too where its ``arc_gap`` exceeds ``LOOKAHEAD_ARC_GAP``: the
+        faster is kept); False: by FP_CJ and the optimizer as every other span.
     stations, tol, max_iter : optional
         The optimizer's options (see :func:`.lp.plan_span`).
 
@@ -129,8 +139,9 @@ def plan_span(path: Path, limits: Limits, u_a: float, u_b: float,
         passed the final guard under ``limits``), ``time_cj`` [s] (None where FP_CJ gave
         up), ``time_lp`` [s] (None where the optimizer was not run or failed),
         ``cj_error`` and ``lp_error`` (the reason, or None), ``lp_lambda`` (the
-        optimizer's certificate scaling, where it ran), and the chosen planner's own
-        diagnostics.
+        optimizer's certificate scaling, where it ran), ``time_lookahead`` and
+        ``lookahead_arc_gap`` (where the look-ahead's plan of a chain with arcs was
+        compared with the optimizer's), and the chosen planner's own diagnostics.
 
     Raises
     ------
@@ -170,19 +181,20 @@ def plan_span(path: Path, limits: Limits, u_a: float, u_b: float,
     cj_res, cj_error, cj_refused = None, None, False
     pieces = pieces_in(path, u_a, u_b)
     chain = max_pieces is not None and pieces > max_pieces
-    la_error = None
+    la_error, la_res = None, None
     if use_lookahead and chain_lookahead.applies(path, u_a, u_b):
         try:
-            la_segs, la_diag = chain_lookahead.plan_span(path, limits, u_a, u_b)
-            _guard(path, limits, la_segs, "auto", u_a, u_b)
+            la_res = chain_lookahead.plan_span(path, limits, u_a, u_b)
+            _guard(path, limits, la_res[0], "auto", u_a, u_b)
         except InfeasibleError as exc:
-            la_error = _reason(exc)
+            la_res, la_error = None, _reason(exc)
         else:
-            diag = dict(la_diag)
-            diag.update(construction="lookahead", guarded=True, time_cj=None,
-                        time_lp=None, cj_error="not run: the chain's look-ahead plan",
-                        lp_error="not run: the chain's look-ahead plan", lp_lambda=None)
-            return la_segs, diag
+            if la_res[1]["arc_gap"] <= LOOKAHEAD_ARC_GAP:
+                diag = dict(la_res[1])
+                diag.update(construction="lookahead", guarded=True, time_cj=None,
+                            time_lp=None, cj_error="not run: the chain's look-ahead plan",
+                            lp_error="not run: the chain's look-ahead plan", lp_lambda=None)
+                return la_res[0], diag
     try:
         cj_limits = constant_feed_limits(path, limits, u_a, u_b)
     except InvalidInputError as exc:  # a speed cap FP_CJ does not take on this span
@@ -214,6 +226,14 @@ def plan_span(path: Path, limits: Limits, u_a: float, u_b: float,
                      "; planned under the span's slowest F (the optimizer failed)")
     t_cj = None if cj_res is None else float(cj_res[0][-1].t_end - cj_res[0][0].t_start)
     t_lp = None if lp_res is None else float(lp_res[0][-1].t_end - lp_res[0][0].t_start)
+    t_la = None if la_res is None else float(la_res[0][-1].t_end - la_res[0][0].t_start)
+    if la_res is not None and t_la is not None:  # a look-ahead plan whose arcs' bounds
+        if t_lp is None or t_la <= t_lp:  # cost it more than LOOKAHEAD_ARC_GAP
+            diag = dict(la_res[1])
+            diag.update(construction="lookahead", guarded=True, time_cj=None, time_lp=t_lp,
+                        time_lookahead=t_la, cj_error=cj_error, lp_error=lp_error,
+                        lp_lambda=None if lp_res is None else lp_res[1].get("lambda"))
+            return la_res[0], diag
     if cj_res is None and lp_res is None:
         raise InfeasibleError(f"auto: neither construction planned the span [{u_a:.6g}, "
                               f"{u_b:.6g}]: FP_CJ: {cj_error}; LP: {lp_error}"
@@ -226,7 +246,8 @@ def plan_span(path: Path, limits: Limits, u_a: float, u_b: float,
     segs, own = chosen
     diag = dict(own)
     diag.update(construction="cj" if take_cj else "lp", guarded=True, time_cj=t_cj,
-                time_lp=t_lp,
+                time_lp=t_lp, time_lookahead=t_la,
+                lookahead_arc_gap=None if la_res is None else la_res[1]["arc_gap"],
                 cj_error=cj_error, lp_error=lp_error, lookahead_error=la_error,
                 lp_lambda=None if lp_res is None else lp_res[1].get("lambda"))
     if cj_res is not None:  # (also where the optimizer's plan was kept)

@@ -40,6 +40,7 @@ from typing import Any
 
 import numpy as np
 
+from .._batched.table import SegmentTable
 from ..arcs import Segment
 from ..blocks import span_source
 from ..checks import find_violation
@@ -223,12 +224,15 @@ def _guard(path: Path, limits: Limits, segs: list, method: str, u_a: float, u_b:
         if abs(segs[0].start.w) > 1e-4 * w_ref or abs(segs[-1].end.w) > 1e-4 * w_ref:
             refuse(f"u-ddot is not zero at rest ({segs[0].start.w:.3g} and "
                    f"{segs[-1].end.w:.3g})", u_a)
-    for g in segs:  # the stored boundary states must be those of the closed form
-        eps = 1e-9 * g.duration
-        with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
-            _, s0, _, _ = g.state(np.array([g.t_start + eps]))
-            _, s1, _, _ = g.state(np.array([g.t_end - eps]))
-        for stored, exact, where in ((g.start.s, s0[0], g.u_start), (g.end.s, s1[0], g.u_end)):
+    # the stored boundary states must be those of the closed form (all segments' in one
+    # batch: SegmentTable)
+    eps = 1e-9 * np.array([g.duration for g in segs])
+    t_in = np.ravel(np.column_stack([[g.t_start for g in segs] + eps,
+                                     [g.t_end for g in segs] - eps]))
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+        _, s_in, _, _ = SegmentTable(segs).state(np.repeat(np.arange(len(segs)), 2), t_in)
+    for g, s0, s1 in zip(segs, s_in[0::2], s_in[1::2], strict=True):
+        for stored, exact, where in ((g.start.s, s0, g.u_start), (g.end.s, s1, g.u_end)):
             if np.isfinite(exact) and abs(exact - stored) > 1e-6 * s_ref:
                 refuse(f"{g.control} starts or ends at u-dot {exact:.6g}, not at its stored "
                        f"{stored:.6g} (a jump)", where)

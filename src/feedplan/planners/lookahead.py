@@ -1,5 +1,5 @@
-"""Corner look-ahead on a chain of lines: S-curves on the lines, a constant u-dot
-through the corners between them.
+"""Corner look-ahead on a chain of lines and arcs: S-curves on the lines and arcs, a
+constant u-dot through the corners between them.
 
 A G64 chain of a G-code program (pcb2gcode's traces, a CAM pocket) is mostly lines
 joined by the short quintic blends of :mod:`feedplan.blend`, here and there an arc.
@@ -14,14 +14,21 @@ plan in closed form, without an optimizer:
   x-dot = c_0 to c_1, both with x-ddot = 0, over a distance D the time-optimal
   motion is the S-curve that rises to a peak v_p (jerk, [acceleration], jerk),
   cruises there if v_p = v, and falls (:func:`ramp_distance`, :func:`line_profile`).
-* **Corners.** The pieces between two lines (quintic blends) are crossed at
+* **Arcs and helices.** On a circular piece x moves uniformly too, but the curvature
+  adds to each axis's acceleration and jerk terms in the speed and its rate; bounds on
+  x-dot, x-ddot and x-dddot that keep every axis within its own for any motion under
+  them are derived in :func:`arc_bounds`, and the piece ramps under them as a line
+  does. They are conservative (they take the arc's top speed for the curvature's
+  terms throughout), by ``arc_gap`` in the plan's time.
+* **Corners.** The pieces between two ramp pieces (quintic blends) are crossed at
   one constant x-dot c: every axis then moves with velocity r'_k c, acceleration
   r''_k c^2 and jerk r'''_k c^3, and c is the largest value for which these and the
   speed caps hold on every point of the run (:func:`corner_caps`, sampled and
   zoomed onto the tightest point, then lowered by ``CORNER_MARGIN``). At the joint
-  of a line and a corner x-ddot = 0 on both sides and r'' = 0 on the line, so the
-  axis acceleration is continuous (zero) there; the jerk jumps by a finite amount.
-* **Look-ahead.** The speeds at the corners are lowered until every line can change
+  of a ramp piece and a corner x-ddot = 0 on both sides and the blend's r'' is its
+  neighbour's (0 on a line; the blends are C2), so the axis acceleration is
+  continuous there; the jerk jumps by a finite amount.
+* **Look-ahead.** The speeds at the corners are lowered until every piece can change
   from the speed at its start to the speed at its end within its length: a backward
   pass from rest at the span's end, then a forward one from rest at its start
   (:func:`reach`: the highest speed a line reaches from a given one).
@@ -47,7 +54,7 @@ from ..errors import InfeasibleError
 from ..limits import Limits
 from ..paths.base import Path
 from ..paths.polynomial import Bezier
-from ..paths.primitives import Line
+from ..paths.primitives import Arc, Helix, Line
 from ..speed_caps import path_sd2_cap
 from ._cubic_law import cubic_phase
 from ._scurve import ramp_durations
@@ -65,8 +72,16 @@ CORNER_INSET = 1e-7
 #: the curved pieces a corner may hold: the quintic blends of :mod:`feedplan.blend`.
 #: Not arcs and helices: a corner's one speed is its tightest point's, and a blend
 #: into an arc is much tighter than the arc (on Cereal's chains of lines, blends and
-#: helices such plans took 1.9-4.9 times the optimizer's)
+#: helices such plans took 1.9-4.9 times the optimizer's). Arcs and helices are ramp
+#: pieces, like lines (:func:`arc_bounds`)
 BLEND_DEGREE = 5
+#: a circular piece's top speed is at most this share of the speed it allows at a
+#: constant feed, so that its ramps keep room in the acceleration and jerk bounds
+ARC_TOP_SHARE = 0.9
+#: the acceleration bounds tried for a circular piece's ramps, as shares of the largest
+#: (the one that leaves the jerk no room); the one whose ramp from rest to the top speed
+#: is the shortest is kept
+ARC_SHARES = np.geomspace(1e-3, 1.0, 49)
 #: relative tolerance of a line's distance check (round-off of the passes)
 DISTANCE_RTOL = 1e-9
 
@@ -77,10 +92,16 @@ def applies(path: Any, u_a: float, u_b: float) -> bool:
     if not isinstance(path, SpanView) or (u_a, u_b) != (0.0, 1.0) or len(path.pieces) < 2:
         return False
     pieces = path.pieces
-    if not (isinstance(pieces[0], Line) and isinstance(pieces[-1], Line)):
+    if not (_ramps_on(pieces[0]) and _ramps_on(pieces[-1])):
         return False
-    return all(isinstance(p, Line) or (isinstance(p, Bezier) and p.degree == BLEND_DEGREE)
+    return all(_ramps_on(p) or (isinstance(p, Bezier) and p.degree == BLEND_DEGREE)
                for p in pieces)
+
+
+def _ramps_on(piece: Path) -> bool:
+    """Whether the construction ramps on ``piece`` (a line, an arc or a helix: the
+    pieces of constant speed and curvature) rather than crossing it at one speed."""
+    return isinstance(piece, Line | Arc | Helix)
 
 
 # ------------------------------------------------------------------ one line, closed form
@@ -181,6 +202,77 @@ def line_bounds(path: SpanView, limits: Limits, lines: list[int]
     return v, per_u(limits.acceleration(path.dim)), per_u(limits.jerk(path.dim))
 
 
+def arc_bounds(path: SpanView, limits: Limits, arcs: list[int]
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray,
+                          np.ndarray]:
+    """(v, a, j) of each circular piece ``arcs`` in the view's parameter, and the
+    optimistic (v, a, j) of :func:`plan_span`'s ``arc_gap``; six arrays of shape
+    (len(arcs),).
+
+    On a circle of radius R with theta = theta_0 + w s (w = |dtheta| / length per mm of
+    path) and a rise h per mm along the linear axis, a motion s(t) moves each axis of
+    the circle's plane by x = R cos(theta) (or sin), so, with c = R w,
+
+        |x-ddot|  = c |cos(theta) w s-dot^2 + sin(theta) s-ddot|
+                 <= c sqrt(s-ddot^2 + w^2 s-dot^4),
+        |x-dddot| = c |sin(theta) (s-dddot - w^2 s-dot^3) + 3 cos(theta) w s-dot s-ddot|
+                 <= c sqrt((|s-dddot| + w^2 s-dot^3)^2 + 9 w^2 s-dot^2 s-ddot^2),
+
+    and the linear axis by h s-ddot and h s-dddot. With s-dot <= v (the top speed: the
+    piece's speed caps, and ``ARC_TOP_SHARE`` of what it allows at a constant feed),
+    |s-ddot| <= a and |s-dddot| <= j, every axis keeps its bounds where
+    a^2 + w^2 v^4 <= (A_p / c)^2 and (j + w^2 v^3)^2 + 9 w^2 v^2 a^2 <= (J_p / c)^2
+    (A_p, J_p: the smaller bound of the plane's two axes), h a <= A_k and h j <= J_k:
+    of the pairs (a, j) this leaves, the one of the shortest ramp from rest to v is kept
+    (``ARC_SHARES``). The optimistic triple drops the curvature's terms: the top speed is
+    the constant-feed one, a = min(A_p / c, A_k / h), j = min(J_p / c, J_k / h). Per-axis
+    velocity bounds are taken on the whole circle (v <= V_p / c, V_k / h)."""
+    e = path._x_edges
+    mid = np.array([0.5 * (e[i] + e[i + 1]) for i in arcs])
+    D = path.derivatives(mid)
+    sigma = np.linalg.norm(D[1], axis=1)  # mm per unit of x
+    v_feed = np.sqrt(path_sd2_cap(path, limits, mid, D)) * sigma
+    dim = path.dim
+    inf = np.full(dim, np.inf)
+    A = limits.acceleration(dim)
+    J = limits.jerk(dim)
+    V = limits.axis_velocity(dim)
+    A, V = (inf if A is None else A), (inf if V is None else V)
+    assert J is not None  # (plan_span refuses a chain without jmax)
+    out = np.zeros((6, len(arcs)))
+    for m, i in enumerate(arcs):
+        piece = path.pieces[i]
+        assert isinstance(piece, Arc | Helix)
+        R, dth, rise, axes = piece.circle_terms()
+        length = math.hypot(R * dth, rise)
+        w, c, h = abs(dth) / length, R * abs(dth) / length, abs(rise) / length
+        plane = list(axes[:2])
+        Ap, Jp = float(np.min(A[plane])) / c, float(np.min(J[plane])) / c
+        vf = min(float(v_feed[m]), float(np.min(V[plane])) / c)
+        Ak = Jk = math.inf
+        if len(axes) == 3 and h > 0.0:
+            k = axes[2]
+            Ak, Jk, vf = float(A[k]) / h, float(J[k]) / h, min(vf, float(V[k]) / h)
+        v_const = min(math.sqrt(Ap / w), (Jp / (w * w)) ** (1.0 / 3.0))
+        out[3:, m] = min(vf, v_const), min(Ap, Ak), min(Jp, Jk)
+        vt = min(vf, ARC_TOP_SHARE * v_const)
+        a_top = min(math.sqrt(max(Ap * Ap - (w * vt * vt) ** 2, 0.0)), Ak,
+                    Jp / (3.0 * w * vt) if vt > 0.0 else math.inf)
+        a = a_top * ARC_SHARES
+        j = np.minimum(np.sqrt(np.maximum(Jp * Jp - 9.0 * (w * vt * a) ** 2, 0.0))
+                       - w * w * vt**3, Jk)
+        ok = j > 0.0
+        if not np.any(ok) or not vt > 0.0:
+            out[:3, m] = vt, a_top, 0.0  # (no ramp fits: plan_span refuses the chain)
+            continue
+        times = [ramp_time(vt, float(ak), float(jk)) if good else math.inf
+                 for ak, jk, good in zip(a, j, ok, strict=True)]
+        best = int(np.argmin(times))
+        out[:3, m] = vt, a[best], j[best]
+    out /= sigma[None, :]
+    return out[0], out[1], out[2], out[3], out[4], out[5]
+
+
 def _allowed(path: SpanView, limits: Limits, x: np.ndarray) -> np.ndarray:
     """The largest constant x-dot at each x of a curved piece, shape (n,)."""
     D = path.derivatives(x)
@@ -223,6 +315,33 @@ def corner_caps(path: SpanView, limits: Limits, curved: list[int]) -> np.ndarray
 
 
 # ------------------------------------------------------------------ the construction
+def _node_speeds(cap: np.ndarray, D: np.ndarray, a: np.ndarray, j: np.ndarray,
+                 v: np.ndarray) -> np.ndarray:
+    """The speeds at the nodes (rest at both ends, the corners' caps ``cap`` between
+    the ramp pieces), lowered until each ramp piece can change its speed within its
+    length: a backward pass from the end, a forward one from the start."""
+    c = cap.copy()
+    n = len(D)
+    for i in range(n - 1, -1, -1):
+        c[i] = min(c[i], reach(c[i + 1], D[i], a[i], j[i], v[i]))
+    for i in range(n):
+        c[i + 1] = min(c[i + 1], reach(c[i], D[i], a[i], j[i], v[i]))
+    return c
+
+
+def _chain_time(c: np.ndarray, D: np.ndarray, a: np.ndarray, j: np.ndarray, v: np.ndarray,
+                corner_length: np.ndarray) -> float:
+    """The plan's duration [s] for node speeds ``c``: each ramp piece's rise, cruise and
+    fall, each corner's length at its node's speed."""
+    total = float(np.sum(corner_length[1:-1] / np.where(corner_length[1:-1] > 0, c[1:-1],
+                                                          1.0)))
+    for i in range(len(D)):
+        vp, cruise = line_profile(float(c[i]), float(c[i + 1]), D[i], a[i], j[i], v[i])
+        total += (cruise + ramp_time(vp - float(c[i]), a[i], j[i])
+                  + ramp_time(vp - float(c[i + 1]), a[i], j[i]))
+    return total
+
+
 def plan_span(path: Path, limits: Limits, u_a: float = 0.0, u_b: float = 1.0
               ) -> tuple[list[Segment], dict[str, Any]]:
     """The look-ahead plan of the chain [u_a, u_b] = [0, 1] of a span view.
@@ -232,8 +351,12 @@ def plan_span(path: Path, limits: Limits, u_a: float = 0.0, u_b: float = 1.0
     segments : list of Segment
         :class:`._cubic_law.CubicArc` phases, from rest to rest.
     diagnostics : dict
-        ``lines`` and ``corners`` (how many), ``corner_speed`` (the slowest corner's
-        feed [mm/s], None without corners).
+        ``lines``, ``arcs`` (circular pieces) and ``corners`` (how many),
+        ``corner_speed`` (the slowest corner's feed [mm/s], None without corners) and
+        ``arc_gap``: the plan's time over that of the same construction with the
+        circular pieces' optimistic bounds (:func:`arc_bounds`: not a plan, since it
+        drops their curvature's terms), less 1; 0.0 on a chain of lines. The default
+        method runs the optimizer too where it is large.
 
     Raises
     ------
@@ -241,39 +364,56 @@ def plan_span(path: Path, limits: Limits, u_a: float = 0.0, u_b: float = 1.0
         The span is not such a chain (:func:`applies`), or a corner admits no speed.
     """
     if not isinstance(path, SpanView) or not applies(path, u_a, u_b):
-        raise InfeasibleError("look-ahead: the span is not a chain of lines and corners "
-                              "with lines at both ends", step="look-ahead", u=u_a)
+        raise InfeasibleError("look-ahead: the span is not a chain of lines, arcs and "
+                              "corners with a line or an arc at both ends",
+                              step="look-ahead", u=u_a)
     if limits.jmax is None:
         raise InfeasibleError("look-ahead: needs jmax", step="look-ahead", u=u_a)
     e = path._x_edges
-    kinds = [isinstance(p, Line) for p in path.pieces]
-    lines = [i for i, k in enumerate(kinds) if k]
-    curved = [i for i, k in enumerate(kinds) if not k]
-    v, a, j = line_bounds(path, limits, lines)
+    ramps = [i for i, p in enumerate(path.pieces) if _ramps_on(p)]
+    curved = [i for i, p in enumerate(path.pieces) if not _ramps_on(p)]
+    lines = [m for m, i in enumerate(ramps) if isinstance(path.pieces[i], Line)]
+    arcs = [m for m, i in enumerate(ramps) if m not in set(lines)]
+    n = len(ramps)
+    v, a, j = np.zeros(n), np.zeros(n), np.zeros(n)
+    if lines:
+        v[lines], a[lines], j[lines] = line_bounds(path, limits, [ramps[m] for m in lines])
+    v_opt, a_opt, j_opt = v.copy(), a.copy(), j.copy()
+    if arcs:
+        bounds = arc_bounds(path, limits, [ramps[m] for m in arcs])
+        v[arcs], a[arcs], j[arcs] = bounds[:3]
+        v_opt[arcs], a_opt[arcs], j_opt[arcs] = bounds[3:]
+        bad = [ramps[m] for m in arcs if not j[m] > 0.0]
+        if bad:
+            raise InfeasibleError(f"look-ahead: the arc at x = {e[bad[0]]:.9g} leaves its "
+                                  f"ramps no room in the jerk bound", step="look-ahead",
+                                  u=e[bad[0]])
     piece_cap = dict(zip(curved, corner_caps(path, limits, curved), strict=True)) if curved \
         else {}
-    n = len(lines)
-    # node i: between line i - 1 and line i (0 and n: rest at the span's ends)
-    cap = np.zeros(n + 1)
+    # node i: between ramp piece i - 1 and ramp piece i (0 and n: rest at the span's ends)
+    cap, cap_opt, corner_length = np.zeros(n + 1), np.zeros(n + 1), np.zeros(n + 1)
     for i in range(1, n):
-        run = range(lines[i - 1] + 1, lines[i])
-        c = min([v[i - 1], v[i], *(piece_cap[k] for k in run)])
+        run = range(ramps[i - 1] + 1, ramps[i])
+        corner = [piece_cap[k] for k in run]
+        c = min([v[i - 1], v[i], *corner])
         if not c > 0.0:
             raise InfeasibleError(f"look-ahead: no positive speed through the corner at "
-                                  f"x = {e[lines[i]]:.9g}", step="look-ahead", u=e[lines[i]])
-        cap[i] = c
-    D = np.array([e[i + 1] - e[i] for i in lines])
-    c = cap.copy()
-    for i in range(n - 1, -1, -1):
-        c[i] = min(c[i], reach(c[i + 1], D[i], a[i], j[i], v[i]))
-    for i in range(n):
-        c[i + 1] = min(c[i + 1], reach(c[i], D[i], a[i], j[i], v[i]))
+                                  f"x = {e[ramps[i]]:.9g}", step="look-ahead", u=e[ramps[i]])
+        cap[i], cap_opt[i] = c, min([v_opt[i - 1], v_opt[i], *corner])
+        corner_length[i] = e[ramps[i]] - e[ramps[i - 1] + 1]
+    D = np.array([e[i + 1] - e[i] for i in ramps])
+    c = _node_speeds(cap, D, a, j, v)
+    arc_gap = 0.0
+    if arcs:
+        c_opt = _node_speeds(cap_opt, D, a_opt, j_opt, v_opt)
+        arc_gap = (_chain_time(c, D, a, j, v, corner_length)
+                   / _chain_time(c_opt, D, a_opt, j_opt, v_opt, corner_length) - 1.0)
     segs: list[Segment] = []
     t = 0.0
     st = State(0.0, 0.0, 0.0)
-    for i, piece in enumerate(lines):
-        if i > 0 and piece > lines[i - 1] + 1:  # the corner's constant speed
-            x0, x1 = e[lines[i - 1] + 1], e[piece]
+    for i, piece in enumerate(ramps):
+        if i > 0 and piece > ramps[i - 1] + 1:  # the corner's constant speed
+            x0, x1 = e[ramps[i - 1] + 1], e[piece]
             g = cubic_phase(path, "C", t, State(x0, c[i], 0.0), (x1 - x0) / c[i], 0.0,
                             end_u=x1, end_w=0.0)
             segs.append(g)
@@ -281,7 +421,7 @@ def plan_span(path: Path, limits: Limits, u_a: float = 0.0, u_b: float = 1.0
         st = State(e[piece], c[i], 0.0)
         v0, v1 = float(c[i]), float(c[i + 1])
         if ramp_distance(v0, v1, a[i], j[i]) > D[i] * (1 + DISTANCE_RTOL):
-            raise InfeasibleError(f"look-ahead: the line at x = {e[piece]:.9g} cannot "
+            raise InfeasibleError(f"look-ahead: the piece at x = {e[piece]:.9g} cannot "
                                   f"change its speed from {v0:.9g} to {v1:.9g} within its "
                                   f"length (the passes' round-off)", step="look-ahead",
                                   u=e[piece])
@@ -296,7 +436,8 @@ def plan_span(path: Path, limits: Limits, u_a: float = 0.0, u_b: float = 1.0
                             end_w=0.0 if w_zero else None)
             segs.append(g)
             t, st = g.t_end, g.end
-    speeds = [float(c[i]) for i in range(1, n) if lines[i] > lines[i - 1] + 1]
-    scale = float(np.linalg.norm(path.derivatives(np.array([e[lines[0]] + 0.5 * D[0]]))[1]))
+    speeds = [float(c[i]) for i in range(1, n) if ramps[i] > ramps[i - 1] + 1]
+    scale = float(np.linalg.norm(path.derivatives(np.array([e[ramps[0]] + 0.5 * D[0]]))[1]))
     corner_speed = min(speeds) * scale if speeds else None
-    return segs, {"lines": n, "corners": len(speeds), "corner_speed": corner_speed}
+    return segs, {"lines": len(lines), "arcs": len(arcs), "corners": len(speeds),
+                  "corner_speed": corner_speed, "arc_gap": float(arc_gap)}
