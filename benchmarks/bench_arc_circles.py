@@ -7,8 +7,8 @@ rapid retract after each, at the feed ``--feed`` [mm/min]. Read as written (G64 
 no stop inside a circle) and with ``exact_stop=True`` (a stop at every joint), planned by
 the default method (V = 100 mm/s, A = 1000 mm/s^2, J = 2e4 mm/s^3, one process, after
 an untimed warm-up of both readings on one circle); prints
-per reading the arcs, the stops, the plan's total and machining time and the planning
-CPU time, and the ratios of the two readings.
+per reading the arcs, the stops (and how many lie inside a circle), the plan's total and
+machining time and the planning CPU time, and the ratios of the two readings.
 
     .venv/bin/python benchmarks/bench_arc_circles.py [--feed 600] [--circles 17]
 """
@@ -37,6 +37,14 @@ def program(feed: float, circles: int) -> str:
     return "\n".join(lines + ["M2"]) + "\n"
 
 
+def inside(prog: fp.GcodeProgram, plan: fp.Plan) -> int:
+    """How many of the plan's stops lie strictly inside a circle: between the start of
+    its first arc and the end of its last (a circle's arcs are consecutive pieces)."""
+    ranges = [r for r, k in zip(prog.piece_ranges, prog.kinds, strict=True) if k == "arc"]
+    circles = [(ranges[i][0], ranges[i + 11][1]) for i in range(0, len(ranges), 12)]
+    return sum(1 for u in plan.stops for a, b in circles if a < u < b)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--feed", type=float, default=600.0, help="F [mm/min]")
@@ -56,9 +64,9 @@ def main() -> None:
         machining = fp.cycle_time(plan).machining
         name = "stop at every joint" if exact else "G64 P0.01"
         rows[exact] = (machining, cpu)
-        print(f"{name}: {prog.kinds.count('arc')} arcs, {len(plan.stops)} stops, total "
-              f"{plan.total_time:.3f} s, machining {machining:.3f} s, planning CPU {cpu:.2f} s",
-              flush=True)
+        print(f"{name}: {prog.kinds.count('arc')} arcs, {len(plan.stops)} stops "
+              f"({inside(prog, plan)} inside a circle), total {plan.total_time:.3f} s, "
+              f"machining {machining:.3f} s, planning CPU {cpu:.2f} s", flush=True)
     (m64, c64), (mx, cx) = rows[False], rows[True]
     print(f"stops / G64: machining {mx / m64:.2f}x, planning CPU {cx / c64:.2f}x")
 
