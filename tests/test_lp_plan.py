@@ -591,7 +591,7 @@ def test_on_a_chain_a_try_highs_needed_rescuing_is_a_failure(monkeypatch, status
 
 def test_a_failed_tightening_round_keeps_the_certified_plan_on_one_curve(monkeypatch):
     # the 7-point B-spline at 61 stations: the first certificate scales it by more than
-    # 1 + TIGHTEN_TOL, so a tightening round runs. Where that round fails (an LP or its
+    # 1 + TIGHTEN_WORTH, so a tightening round runs. Where that round fails (an LP or its
     # certificate: InfeasibleError) the curve keeps the certified plan it had; a chain
     # fails instead, and the driver splits it at a joint (its halves plan faster)
     path = fp.BSpline([[0, 0], [10, 15], [25, -5], [35, 20], [50, 0], [60, 12], [70, 0]], 3)
@@ -604,11 +604,12 @@ def test_a_failed_tightening_round_keeps_the_certified_plan_on_one_curve(monkeyp
 
     monkeypatch.setattr(lp_module, "reoptimize_span", fails)
     kept, kept_diag = lp_module.plan_span(path, lim, 0.0, 1.0, stations=61)
-    assert kept_diag["tightened"] == 0 and kept_diag["lambda"] > 1 + lp_module.TIGHTEN_TOL
+    assert kept_diag["tightened"] == 0 and kept_diag["lambda"] > 1 + lp_module.TIGHTEN_WORTH
     assert kept[-1].t_end >= segs[-1].t_end  # (the round it lost was a gain)
     _guard(path, lim, kept, "lp", 0.0, 1.0)
     prog, chain_lim = _blended_corner()
-    monkeypatch.setattr(lp_module, "TIGHTEN_TOL", 0.0)  # (a round on the chain too)
+    monkeypatch.setattr(lp_module, "TIGHTEN_WORTH", 0.0)  # (a round on the chain too)
+    monkeypatch.setattr(lp_module, "TIGHTEN_TOL", 0.0)
     with pytest.raises(InfeasibleError, match="the tightened LP failed"):
         lp_module.plan_span(SpanView(prog, 0.0, 1.0), chain_lim, 0.0, 1.0)
 

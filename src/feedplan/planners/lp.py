@@ -6,7 +6,7 @@ that into a plan that holds everywhere: the closed-form time law of the station 
 (:mod:`._timelaw`: a linear ODE in u-ddot on each interior interval, quintics from and
 into rest at the ends), checked densely against every limit and slowed uniformly in
 time by the factor the check asks for (:func:`._timelaw.certify`). Where that factor
-exceeds 1 + ``TIGHTEN_TOL``, the rows of the intervals that ask for it are tightened
+exceeds 1 + ``TIGHTEN_WORTH``, the rows of the intervals that ask for it are tightened
 by their need and the profile is solved again on the same stations (up to
 ``TIGHTEN_ROUNDS`` times, each kept only when the certified plan is faster): a local
 excess, e.g. on a short G64 blend, then costs its own intervals' time instead of
@@ -29,17 +29,21 @@ from ._view import pieces_in
 
 #: options passed on to the optimizer, each with its rule (checked here, once)
 OPTIONS = ("stations", "tol", "max_iter")
-#: certificate scaling above which the rows of the intervals that ask for it are
-#: tightened by their need and the profile solved again (:func:`._lp_core.reoptimize_span`)
+#: the intervals a tightening round tightens: those whose need exceeds 1 + this (their
+#: rows by their need; the profile is then solved again, :func:`._lp_core.reoptimize_span`)
 TIGHTEN_TOL = 2e-4
 #: most such rounds (each one more LP sequence on the same stations and a certificate)
 TIGHTEN_ROUNDS = 3
-#: a round after the first only where the one before left a scaling above 1 + this:
-#: after the first round the gain is mostly small (rounds 2-3 on every span shortened
-#: Cereal's machining by 0.15 % for 12 % more planning CPU, a pcb2gcode excerpt's by
-#: 0.04 % for 34 % more), but a span under varying feed caps kept 1.0023 after it (each
+#: a round only where the certificate's scaling exceeds 1 + this: the scaling is what a
+#: round can win back at most (the span's time is the unscaled time law's times it). On
+#: the suite's single curves the first certificate scales by 1 + 2e-5 ... 8e-4; where a
+#: round ran there (1 + 3e-4 ... 8e-4: the 7-point B-spline, both lissajous curves) it
+#: won 0.01-0.06 % of the time for 55-62 % more of the optimizer's CPU. On chains the
+#: gain of later rounds was small too (rounds 2-3 on every span shortened Cereal's
+#: machining by 0.15 % for 12 % more planning CPU, a pcb2gcode excerpt's by 0.04 % for
+#: 34 % more), but a span under varying feed caps kept 1.0023 after the first (each
 #: block 0.2 % under its F) and 1.0003 after the second
-TIGHTEN_TOL_AGAIN = 1e-3
+TIGHTEN_WORTH = 1e-3
 #: the optimizer's tries of a span, in order, each where the one before failed; the
 #: fourth with the rows that keep u-dot^2 >= 0 between the stations (``dips``: on
 #: pcb2gcode's short G64 blends the LP's profile dipped below 0 between two stations in
@@ -174,8 +178,7 @@ def plan_span(path: Path, limits: Limits, u_a: float, u_b: float,
     dips = how.get("dips", False)
     rounds = 0
     slow = np.ones(profile.u.size)
-    while rounds < TIGHTEN_ROUNDS and info["lambda"] > 1 + (TIGHTEN_TOL if rounds == 0
-                                                             else TIGHTEN_TOL_AGAIN):
+    while rounds < TIGHTEN_ROUNDS and info["lambda"] > 1 + TIGHTEN_WORTH:
         need = np.asarray(info["interval_need"])
         hot = np.flatnonzero(need > 1 + TIGHTEN_TOL)
         hot = hot[(hot > 0) & (hot < need.size - 1)]  # (the rest ends: the end quintics)
