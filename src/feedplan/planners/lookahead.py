@@ -373,7 +373,7 @@ def plan_span(path: Path, limits: Limits, u_a: float = 0.0, u_b: float = 1.0
     ramps = [i for i, p in enumerate(path.pieces) if _ramps_on(p)]
     curved = [i for i, p in enumerate(path.pieces) if not _ramps_on(p)]
     lines = [m for m, i in enumerate(ramps) if isinstance(path.pieces[i], Line)]
-    arcs = [m for m, i in enumerate(ramps) if m not in set(lines)]
+    arcs = [m for m, i in enumerate(ramps) if not isinstance(path.pieces[i], Line)]
     n = len(ramps)
     v, a, j = np.zeros(n), np.zeros(n), np.zeros(n)
     if lines:
