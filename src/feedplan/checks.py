@@ -73,28 +73,24 @@ def find_violation(path: Path, segments: Sequence, constraints: Sequence[Constra
     step[starts[1:] - 1] = 0.0  # (between two segments)
     decreasing = np.zeros(len(live), dtype=bool)
     decreasing[idx[1:][step < -1e-12]] = True
-    worst = []
+    worst, breaks = [], []  # per bound: each segment's worst ratio, whether it breaks it
     with np.errstate(invalid="ignore", over="ignore"):
         kin = SampleKinematics.of(path, u, sd, w, z)
         for c in constraints:
-            r = np.asarray(c.ratios(path, kin), dtype=float)
-            m = np.fmax.reduceat(r, starts)  # NaN where a segment has no finite ratio
-            worst.append(np.where(np.isnan(m), np.inf, m))
-    bad = decreasing.copy()
-    for m in worst:
-        bad |= ~np.isfinite(m) | (m > 1 + GUARD_RTOL)
+            r = np.fmax.reduceat(np.asarray(c.ratios(path, kin), dtype=float), starts)
+            r = np.where(np.isnan(r), np.inf, r)  # (no finite ratio on the segment)
+            worst.append(r)
+            breaks.append(~np.isfinite(r) | (r > 1 + GUARD_RTOL))
+    bad = decreasing | np.logical_or.reduce(breaks) if breaks else decreasing
     if not bad.any():
         return None
     i = int(np.argmax(bad))
     g = live[i]
     if decreasing[i]:
         return Violation(f"u decreases inside {g.control}", g.u_start)
-    for c, m in zip(constraints, worst, strict=True):
-        if not np.isfinite(m[i]) or m[i] > 1 + GUARD_RTOL:
-            return Violation(
-                f"{c.name} reaches {m[i]:.6g} x its bound on {g.control} at u in "
-                f"[{U(g.u_start):.6g}, {U(g.u_end):.6g}]", g.u_start)
-    raise AssertionError("unreachable: a segment marked bad breaks no check")
+    k = next(k for k, b in enumerate(breaks) if b[i])
+    return Violation(f"{constraints[k].name} reaches {worst[k][i]:.6g} x its bound on "
+                     f"{g.control} at u in [{U(g.u_start):.6g}, {U(g.u_end):.6g}]", g.u_start)
 
 
 def check_segments(path: Path, segments: Sequence, constraints: Sequence[Constraint],

@@ -331,8 +331,9 @@ def _node_speeds(cap: np.ndarray, D: np.ndarray, a: np.ndarray, j: np.ndarray,
 
 def _chain_time(c: np.ndarray, D: np.ndarray, a: np.ndarray, j: np.ndarray, v: np.ndarray,
                 corner_length: np.ndarray) -> float:
-    """The plan's duration [s] for node speeds ``c``: each ramp piece's rise, cruise and
-    fall, each corner's length at its node's speed."""
+    """The duration [s] of the construction for node speeds ``c`` and the ramp pieces'
+    bounds (a, j, v), without its segments: each ramp piece's rise, cruise and fall,
+    each corner's length at its node's speed (``arc_gap``'s optimistic chain)."""
     total = float(np.sum(corner_length[1:-1] / np.where(corner_length[1:-1] > 0, c[1:-1],
                                                           1.0)))
     for i in range(len(D)):
@@ -403,11 +404,6 @@ def plan_span(path: Path, limits: Limits, u_a: float = 0.0, u_b: float = 1.0
         corner_length[i] = e[ramps[i]] - e[ramps[i - 1] + 1]
     D = np.array([e[i + 1] - e[i] for i in ramps])
     c = _node_speeds(cap, D, a, j, v)
-    arc_gap = 0.0
-    if arcs:
-        c_opt = _node_speeds(cap_opt, D, a_opt, j_opt, v_opt)
-        arc_gap = (_chain_time(c, D, a, j, v, corner_length)
-                   / _chain_time(c_opt, D, a_opt, j_opt, v_opt, corner_length) - 1.0)
     segs: list[Segment] = []
     t = 0.0
     st = State(0.0, 0.0, 0.0)
@@ -436,6 +432,10 @@ def plan_span(path: Path, limits: Limits, u_a: float = 0.0, u_b: float = 1.0
                             end_w=0.0 if w_zero else None)
             segs.append(g)
             t, st = g.t_end, g.end
+    arc_gap = 0.0
+    if arcs:  # (the plan's own time against the optimistic bounds' chain)
+        c_opt = _node_speeds(cap_opt, D, a_opt, j_opt, v_opt)
+        arc_gap = t / _chain_time(c_opt, D, a_opt, j_opt, v_opt, corner_length) - 1.0
     speeds = [float(c[i]) for i in range(1, n) if ramps[i] > ramps[i - 1] + 1]
     scale = float(np.linalg.norm(path.derivatives(np.array([e[ramps[0]] + 0.5 * D[0]]))[1]))
     corner_speed = min(speeds) * scale if speeds else None
